@@ -1,0 +1,7 @@
+"""``python -m tfs_kin`` runs the command-line interface."""
+
+import sys
+
+from .cli.main import main
+
+sys.exit(main())

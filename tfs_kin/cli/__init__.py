@@ -1,0 +1,1 @@
+"""Command-line interface (console script ``tfs-kin``); one module per subcommand."""
