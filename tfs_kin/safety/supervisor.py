@@ -1,0 +1,236 @@
+"""The safety supervisor: the PLC safety loop and x-ray interlocks of the TFS as a state machine.
+
+Modes: ``IDLE`` (powered, drives disabled), ``MANUAL`` (operator jogging), ``AUTO`` (tracking), ``FAULT`` (an
+interlock tripped) and ``ESTOP`` (an E-stop, local or remote, was pressed). Interlocks checked on every tick
+(seed Sections 3.2 and 4.2):
+
+* bumper pressed, sonar obstacle, E-stop, remote E-stop, unresponsive control computer (heartbeat watchdog);
+* encoder watchdog: source and detector axes out of alignment, |x_RX - x_LX| or |z_RZ - z_LZ| above
+  ``misalign_tol_m``;
+* beam containment: any of the four perimeter radiation detectors sees the beam (:mod:`.beam`);
+* soft position limits of the horizontal (and vertical) axes.
+
+On a trip the same tick's outputs have the drives disabled (zero voltage, brakes engaged) and the x-ray off;
+the trip is latched until :meth:`Supervisor.operator_reset`, which succeeds only when every loop is intact
+again, and returns to ``IDLE`` (the operator must re-arm ``AUTO``). X-rays are produced only when every loop is
+intact, x-ray is enabled, the remote deadman is held and the mode is ``MANUAL`` or ``AUTO``.
+
+The real perimeter detectors cut only the x-ray generator; here a beam leak also stops the motion (the
+conservative choice; ``beam_leak_stops_drives=False`` restores the hardware's behaviour).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+
+from ..errors import SafetyError
+from ..params import GEOMETRY, LIMITS
+from ..validation import finite_scalar
+from .faults import MISALIGN_OFFSET_M, FaultInjector
+
+
+class Mode(str, Enum):
+    IDLE = "idle"
+    MANUAL = "manual"
+    AUTO = "auto"
+    FAULT = "fault"
+    ESTOP = "estop"
+
+
+@dataclass
+class SafetyInputs:
+    """What the safety loop reads on one tick. Encoder positions in m (joint values of rx, lx, rz, lz)."""
+
+    rx_m: float = 0.0
+    lx_m: float = 0.0
+    rz_m: float = GEOMETRY.vertical_home_m
+    lz_m: float = GEOMETRY.vertical_home_m
+    bumper: bool = False
+    sonar_obstacle: bool = False
+    estop: bool = False
+    remote_estop: bool = False
+    heartbeat: bool = True
+    perimeter_hits: tuple[bool, bool, bool, bool] = (False, False, False, False)
+    deadman: bool = True
+
+
+@dataclass(frozen=True)
+class SafetyOutputs:
+    """The supervisor's decision for one tick."""
+
+    mode: Mode
+    drives_enabled: bool
+    brakes_engaged: bool
+    xray_on: bool
+    trips: tuple[str, ...] = ()
+
+
+@dataclass
+class SafetyEvent:
+    """A fault and when the supervisor acted on it (s). ``injected_at`` is set for injected faults."""
+
+    fault: str
+    t: float
+    drives_disabled_at: float | None
+    xray_off_at: float | None
+    injected_at: float | None = None
+
+    def to_dict(self) -> dict:
+        return {
+            "t": self.injected_at if self.injected_at is not None else self.t,
+            "fault": self.fault,
+            "detected_at": self.t,
+            "drives_disabled_at": self.drives_disabled_at,
+            "xray_off_at": self.xray_off_at,
+        }
+
+
+@dataclass
+class SupervisorConfig:
+    """Thresholds of the interlocks (m, s). Assumptions where the seed gives no figure."""
+
+    #: encoder watchdog tolerance on |rx - lx| and |rz - lz| (assumption: 5 mm, well below a beam leak)
+    misalign_tol_m: float = 0.005
+    #: ticks without a heartbeat before the watchdog trips (1 = the first missed tick)
+    watchdog_missed_ticks: int = 1
+    horizontal_soft_limit_m: float = 0.5 * GEOMETRY.horizontal_travel_m - LIMITS.soft_limit_margin_m
+    vertical_soft_limits_m: tuple[float, float] = (
+        GEOMETRY.vertical_min_m + LIMITS.soft_limit_margin_m,
+        GEOMETRY.vertical_max_m - LIMITS.soft_limit_margin_m,
+    )
+    beam_leak_stops_drives: bool = True
+
+
+_ESTOP_FAULTS = ("estop", "remote-estop")
+
+
+@dataclass
+class Supervisor:
+    """Safety state machine; call :meth:`step` once per control tick with that tick's :class:`SafetyInputs`.
+
+    ``injector`` (optional) applies injected faults to the inputs before they are checked, so a simulated study
+    needs no fault-specific code of its own.
+    """
+
+    config: SupervisorConfig = field(default_factory=SupervisorConfig)
+    injector: FaultInjector = field(default_factory=FaultInjector)
+    mode: Mode = Mode.IDLE
+    xray_enabled: bool = False
+    events: list = field(default_factory=list)
+    _latched: set = field(default_factory=set)
+    _missed: int = 0
+
+    # ---- operator commands --------------------------------------------------------------------------------
+    def arm(self, mode: Mode | str = Mode.AUTO, xray: bool = True) -> None:
+        """Operator starts ``AUTO`` or ``MANUAL`` from ``IDLE`` (and enables x-ray when ``xray``)."""
+        mode = Mode(mode)
+        if mode not in (Mode.AUTO, Mode.MANUAL):
+            raise SafetyError(f"can only arm AUTO or MANUAL, not {mode.value}")
+        if self.mode not in (Mode.IDLE, Mode.AUTO, Mode.MANUAL):
+            raise SafetyError(f"cannot arm while in {self.mode.value}: an operator reset is needed first")
+        self.mode = mode
+        self.xray_enabled = bool(xray)
+
+    def operator_reset(self, inputs: SafetyInputs | None = None, t_s: float = math.inf) -> bool:
+        """Clear latched trips if every loop is intact in ``inputs`` (the current readings); returns success.
+
+        After a successful reset the mode is ``IDLE``: motion needs a new :meth:`arm`.
+        """
+        if inputs is not None:
+            inp = self._apply_injections(inputs, t_s)
+            if self._check(inp) or not inp.heartbeat:
+                return False
+        self._latched.clear()
+        self._missed = 0
+        self.mode = Mode.IDLE
+        self.xray_enabled = False
+        return True
+
+    # ---- the loop -----------------------------------------------------------------------------------------
+    def _apply_injections(self, inp: SafetyInputs, t_s: float) -> SafetyInputs:
+        active = self.injector.active(t_s) if self.injector else ()
+        if not active:
+            return inp
+        rx = inp.rx_m + (MISALIGN_OFFSET_M if "misalign" in active else 0.0)
+        hits = (True,) + tuple(inp.perimeter_hits[1:]) if "beam-leak" in active else inp.perimeter_hits
+        return SafetyInputs(
+            rx_m=rx,
+            lx_m=inp.lx_m,
+            rz_m=inp.rz_m,
+            lz_m=inp.lz_m,
+            bumper=inp.bumper or "bumper" in active,
+            sonar_obstacle=inp.sonar_obstacle or "sonar" in active,
+            estop=inp.estop or "estop" in active,
+            remote_estop=inp.remote_estop or "remote-estop" in active,
+            heartbeat=inp.heartbeat and "watchdog" not in active,
+            perimeter_hits=hits,
+            deadman=inp.deadman,
+        )
+
+    def _check(self, inp: SafetyInputs) -> list[str]:
+        """Names of the interlocks open in ``inp`` (the watchdog is evaluated by :meth:`step`)."""
+        c = self.config
+        trips = []
+        if inp.estop:
+            trips.append("estop")
+        if inp.remote_estop:
+            trips.append("remote-estop")
+        if inp.bumper:
+            trips.append("bumper")
+        if inp.sonar_obstacle:
+            trips.append("sonar")
+        values = (inp.rx_m, inp.lx_m, inp.rz_m, inp.lz_m)
+        if not all(math.isfinite(v) for v in values):
+            trips.append("encoder-invalid")
+        else:
+            if abs(inp.rx_m - inp.lx_m) > c.misalign_tol_m or abs(inp.rz_m - inp.lz_m) > c.misalign_tol_m:
+                trips.append("misalign")
+            h = c.horizontal_soft_limit_m
+            lo, hi = c.vertical_soft_limits_m
+            if abs(inp.rx_m) > h or abs(inp.lx_m) > h or not (lo <= inp.rz_m <= hi and lo <= inp.lz_m <= hi):
+                trips.append("soft-limit")
+        if any(inp.perimeter_hits):
+            trips.append("beam-leak")
+        return trips
+
+    def step(self, t_s: float, inputs: SafetyInputs) -> SafetyOutputs:
+        """Evaluate every interlock for the tick at time ``t_s`` and decide drives, brakes and x-ray."""
+        t_s = finite_scalar(t_s, "t_s")
+        inp = self._apply_injections(inputs, t_s)
+        trips = self._check(inp)
+        self._missed = 0 if inp.heartbeat else self._missed + 1
+        if self._missed >= self.config.watchdog_missed_ticks:
+            trips.append("watchdog")
+        new = [f for f in trips if f not in self._latched]
+        stopping = [f for f in trips if f != "beam-leak" or self.config.beam_leak_stops_drives]
+        if stopping:
+            self.mode = Mode.ESTOP if any(f in _ESTOP_FAULTS for f in trips) else Mode.FAULT
+        self._latched.update(trips)
+        moving = self.mode in (Mode.AUTO, Mode.MANUAL)
+        drives = moving and not any(
+            f != "beam-leak" or self.config.beam_leak_stops_drives for f in self._latched
+        )
+        xray = moving and self.xray_enabled and inp.deadman and not self._latched
+        for f in new:
+            self.events.append(
+                SafetyEvent(
+                    fault=f,
+                    t=t_s,
+                    drives_disabled_at=None if drives else t_s,
+                    xray_off_at=t_s,
+                    injected_at=self.injector.injected_at(f) if self.injector else None,
+                )
+            )
+        return SafetyOutputs(
+            mode=self.mode,
+            drives_enabled=drives,
+            brakes_engaged=not drives,
+            xray_on=xray,
+            trips=tuple(sorted(self._latched)),
+        )
+
+    def event_dicts(self) -> list[dict]:
+        """Events as JSON-ready dicts (the ``events`` list of the results schema)."""
+        return [e.to_dict() for e in self.events]
