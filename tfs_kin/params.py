@@ -137,6 +137,44 @@ class Geometry:
 GEOMETRY = Geometry()
 
 
+@dataclass(frozen=True)
+class ShapeSizes:
+    """Primitive-shape sizes of the URDF links (m) and the joint efforts the seed does not give.
+
+    All **assumptions** (the seed publishes no drawings): sizes only shape the inertias and the MeshCat
+    pictures; none of them changes a kinematic figure. Each link's mass comes from Table 1 / PA10_PARAMS.
+    """
+
+    #: vertical guide column carried by each horizontal carriage (x, y, z); it stands on the wing top
+    column_size_m: tuple[float, float, float] = (0.16, 0.16, 1.60)
+    column_floor_clearance_m: float = 0.02
+    #: horizontal carriage plate riding on the wing top (x, y, z)
+    carriage_size_m: tuple[float, float, float] = (0.30, 0.25, 0.06)
+    #: source housing / image-intensifier housing on the vertical carriages (x, y, z); the beam-side face sits
+    #: at GEOMETRY.source_face_y_m / detector_face_y_m
+    source_size_m: tuple[float, float, float] = (0.18, 0.20, 0.18)
+    detector_size_m: tuple[float, float, float] = (0.30, 0.16, 0.30)
+    #: laser scanner housing on a mast above the main body (x, y, z)
+    laser_size_m: tuple[float, float, float] = (0.08, 0.08, 0.08)
+    #: steering fork drawn as a box (x, y, z) above the wheel
+    fork_size_m: tuple[float, float, float] = (0.10, 0.06, 0.20)
+    #: assumption: hub-motor torque of a MIWD drive (N m) and steering-motor torque (N m)
+    drive_effort_nm: float = 60.0
+    steer_effort_nm: float = 30.0
+    #: PA-10 links drawn as cylinders of this radius between DH frames
+    pa10_link_radius_m: float = 0.06
+    pa10_base_size_m: tuple[float, float, float] = (0.20, 0.20, 0.10)
+    #: PA-10 joint torques (N m) for the URDF <limit effort>: assumption, order of magnitude of the arm's
+    #: published payload capacity (10 kg at ~1 m); only used by dynamics checks
+    pa10_effort_nm: tuple[float, ...] = (232.0, 232.0, 100.0, 100.0, 14.5, 14.5, 14.5)
+    #: rail carriage box (x, y, z) and the linear-motor force (N), assumptions
+    rail_carriage_size_m: tuple[float, float, float] = (0.30, 0.30, 0.05)
+    rail_effort_n: float = 1000.0
+
+
+SHAPES = ShapeSizes()
+
+
 # ---------------------------------------------------------------------------------------------------------
 # Actuator / joint limits
 # ---------------------------------------------------------------------------------------------------------
@@ -164,6 +202,12 @@ class AxisLimits:
     steer_accel_rps2: float = 20.0  # assumption
     drive_speed_mps: float = 1.5
     drive_accel_mps2: float = 1.5
+    #: assumption (trajectories): jerk limits the seed does not give, set so that the acceleration limit above
+    #: is reached in ~0.1 s (platform, yaw, drive) or ~0.05 s (steering): smooth for a 792 kg platform
+    platform_jerk_mps3: float = 12.0
+    platform_yaw_jerk_rps3: float = 20.0
+    steer_jerk_rps3: float = 400.0
+    drive_jerk_mps3: float = 15.0
     horizontal_effort_n: float = 2000.0
     vertical_effort_n: float = 4000.0
 
@@ -356,6 +400,8 @@ class PA10:
     rail_travel_m: float = 2.0
     rail_speed_mps: float = 1.5
     rail_accel_mps2: float = 5.0
+    #: assumption (trajectories): rail jerk, reaches rail_accel_mps2 in 0.1 s
+    rail_jerk_mps3: float = 50.0
     rail_mass_kg: float = 15.0
 
 

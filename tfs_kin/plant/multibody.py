@@ -1,0 +1,275 @@
+"""Planar multibody plant of the TFS: platform on MIWDs plus the four Cartesian axes, from the Pinocchio model.
+
+Coordinates are those of the model (``pin.JointModelPlanar`` root: v = [vx, vy, wz] in base_link, then the
+prismatic axes). The steer and drive joints of the MIWDs are kinematic here (their inertia, 1.14 kg equivalent
+for four wheels by eq 15, is negligible): their angles are set from the plant's steering servos and the rolled
+distance so that pictures and odometry see them, but they do not enter the mass matrix. The dynamic velocity
+is therefore the 7-vector ``nu = [vx, vy, wz, v_rx, v_lx, v_rz, v_lz]`` with the mass matrix ``M`` (7x7) and the
+bias ``h`` (Coriolis, centrifugal and gravity, 7) taken from ``pin.crba`` / ``pin.nonLinearEffects``::
+
+    M(q) nu' + h(q, nu) = tau_wheels + tau_axes                                         (1)
+    tau_axes_j   = C_j u_j - b_j v_j                       (motor + viscous friction of axis j, section 3)
+    tau_wheels   = sum_i W_i^T (C_p/n u_i - b_p/n s_i),    s_i = d_i . (vx - wz y_i, vy + wz x_i)      (2)
+
+``W_i^T = [cos b_i, sin b_i, x_i sin b_i - y_i cos b_i]`` maps the drive force of wheel i (along its steer
+direction d_i at angle b_i) to the platform; with all n wheels aligned and equal voltages (2) is exactly the
+seed's platform channel ``m x'' + b x' = C u``. Every drive voltage is saturated to its amplifier range.
+
+Lateral no-slip: each wheel's lateral velocity ``l_i . (vx - wz y_i, vy + wz x_i) = 0`` is a row of ``A(b)``.
+The admissible platform twists are the null space ``N`` of ``A``; at most 2 constraint directions are enforced
+(the two strongest singular directions of A), so a small steering inconsistency of 3+ wheels shows up as a slip
+residual (reported) instead of locking the platform. With ``T = blockdiag(N, I_4)`` the constrained dynamics
+are the reduced equations ``(T^T M T) s' = T^T (tau - h)``. When the steering turns, N changes: the velocity is
+re-projected onto the new admissible set in the mass metric, ``s = (T^T M T)^-1 T^T M nu`` (the lateral tyre
+impulse of Gauss's least-constraint principle). Integration is semi-implicit Euler at the control period with
+``pin.integrate`` for the configuration (exact on the planar joint). The mass matrix depends only on the
+axis positions (the planar joint's velocity is in the base frame) and is refreshed every ``mass_every`` ticks
+(10 ms: the axes move at most ~15 mm in that time); the bias ``h`` is evaluated every tick.
+
+Steering: each steer angle follows its command at a bounded rate (``max_steer_rate``), the servo of a MIWD.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InputError, ModelError
+from ..params import LIMITS, WHEEL
+from ..validation import finite_scalar
+from .channels import Channel, plant_channels
+
+AXES = ("rx", "lx", "rz", "lz")
+
+
+class PlanarPlant:
+    """Simulated TFS: ``step(u_drive, u_axes, steer_cmd)`` advances one control period ``dt`` (s).
+
+    Parameters
+    ----------
+    robot : :class:`tfs_kin.robots.Robot` of the TFS (``tk.load_tfs``).
+    dt : integration step, s (1 ms default).
+    params : "identified" or "walk-calibrated" (see :func:`tfs_kin.plant.channels.plant_channels`), or a dict of
+        :class:`~tfs_kin.plant.channels.Channel` by name.
+    max_steer_rate : steering servo rate limit, rad/s.
+    q0 : initial configuration (default ``robot.neutral()``).
+
+    State: ``q`` (nq), ``nu`` (7, see module doc), ``steer`` (n,) rad, ``rolled`` (n,) m; the last step's
+    ``u_drive``/``u_axes`` after saturation and ``slip`` (lateral speed residual, m/s) are kept for metrics.
+    """
+
+    def __init__(self, robot, dt: float = 1e-3, params="walk-calibrated", max_steer_rate=None, q0=None):
+        self.robot = robot
+        self.model = robot.model
+        self.data = self.model.createData()
+        self.dt = finite_scalar(dt, "dt", positive=True)
+        self.channels: dict[str, Channel] = params if isinstance(params, dict) else plant_channels(params)
+        try:
+            self.iv = np.array([0, 1, 2] + [robot.v_index(a) for a in AXES])
+            self.iq_axes = np.array([robot.q_index(a) for a in AXES])
+        except ModelError as exc:
+            raise ModelError(f"PlanarPlant needs a TFS model: {exc}") from exc
+        self.wheels = np.asarray(robot.miwd_positions(), dtype=float)
+        self.n = len(self.wheels)
+        if self.n == 0:
+            raise ModelError("PlanarPlant: the model has no MIWD")
+        self.iq_steer = [robot.q_index(f"miwd_{k}_steer") for k in range(self.n)]
+        self.iq_drive = [robot.q_index(f"miwd_{k}_drive") for k in range(self.n)]
+        self._wx = self.wheels[:, 0].copy()
+        self._wy = self.wheels[:, 1].copy()
+        self._tau = np.zeros(7)
+        self._vfull = np.zeros(self.model.nv)
+        #: ticks between mass-matrix refreshes (it depends on the axis positions only, slowly)
+        self.mass_every = 10
+        self.max_steer_rate = float(LIMITS.steer_rate_rps if max_steer_rate is None else max_steer_rate)
+        p = self.channels["platform"]
+        self.c_wheel = p.force_per_volt_n / self.n
+        self.b_wheel = p.damping_n_s_per_m / self.n
+        self.sat_drive = p.saturation_v
+        ax = [self.channels[a] for a in AXES]
+        self.c_axes = np.array([c.force_per_volt_n for c in ax])
+        self.b_axes = np.array([c.damping_n_s_per_m for c in ax])
+        self.sat_lo = np.array([c.saturation_v[0] for c in ax])
+        self.sat_hi = np.array([c.saturation_v[1] for c in ax])
+        # reflected motor/gear inertia: the identified moving mass beyond the rigid links (never negative)
+        self.armature = np.zeros(7)
+        self.lower = self.model.lowerPositionLimit[self.iq_axes].copy()
+        self.upper = self.model.upperPositionLimit[self.iq_axes].copy()
+        self.reset(q0)
+        M = self._mass()
+        for k, c in enumerate(ax):
+            self.armature[3 + k] = max(0.0, c.mass_kg - M[3 + k, 3 + k])
+        self._M = None
+
+    # -------------------------------------------------------------------------------------------------
+    def reset(self, q0=None, steer=None) -> None:
+        """Put the plant at rest at ``q0`` (default neutral) with steer angles ``steer`` (default 0)."""
+        q = self.robot.neutral() if q0 is None else self.robot.check_q(q0).copy()
+        self.q = q
+        self.nu = np.zeros(7)
+        self.steer = np.zeros(self.n) if steer is None else np.asarray(steer, dtype=float).copy()
+        self.rolled = np.zeros(self.n)
+        self.u_drive = np.zeros(self.n)
+        self.u_axes = np.zeros(4)
+        self.slip = 0.0
+        self.t = 0.0
+        self._basis_key = None
+        self._red_key = None
+        self._M = None
+        self._mass_age = 0
+        self.hit_limit = np.zeros(4, dtype=bool)
+        self.hit_count = 0
+        self._basis()
+
+    def _mass(self) -> np.ndarray:
+        M = pin.crba(self.model, self.data, self.q)
+        return M[np.ix_(self.iv, self.iv)]
+
+    def _basis(self) -> np.ndarray:
+        """Admissible platform twists (3, k) for the current steer angles (module doc), cached on the angles."""
+        key = self.steer.tobytes()
+        if key == self._basis_key:
+            return self._N
+        c, s = np.cos(self.steer), np.sin(self.steer)
+        x, y = self.wheels[:, 0], self.wheels[:, 1]
+        A = np.stack([-s, c, s * y + c * x], axis=1)
+        _, sv, vt = np.linalg.svd(A)
+        rank = int(np.count_nonzero(sv > 1e-9 * max(1.0, sv[0])))
+        k = 3 - min(rank, 2)
+        self._N = vt[3 - k :].T.copy()
+        self._A = A
+        self._basis_key = key
+        return self._N
+
+    # -------------------------------------------------------------------------------------------------
+    def wheel_speeds(self, nu=None) -> np.ndarray:
+        """Rolling speed of each wheel along its steer direction, m/s (eq 2's s_i)."""
+        nu = self.nu if nu is None else nu
+        x, y = self.wheels[:, 0], self.wheels[:, 1]
+        px = nu[0] - nu[2] * y
+        py = nu[1] + nu[2] * x
+        return np.cos(self.steer) * px + np.sin(self.steer) * py
+
+    def pose(self) -> tuple[float, float, float]:
+        """Platform pose in the world (x m, y m, yaw rad)."""
+        q = self.q
+        return float(q[0]), float(q[1]), math.atan2(q[3], q[2])
+
+    def axes(self) -> np.ndarray:
+        """Axis joint values [rx, lx, rz, lz] (m)."""
+        return self.q[self.iq_axes].copy()
+
+    def step(self, u_drive, u_axes, steer_cmd) -> None:
+        """Advance one period with drive voltages ``u_drive`` (n,), axis voltages ``u_axes`` (4: rx, lx, rz,
+        lz) and steer angle commands ``steer_cmd`` (n, rad). Voltages are clipped to their amplifier ranges;
+        non-finite or wrongly shaped input raises :class:`~tfs_kin.errors.InputError`.
+        """
+        ud = np.asarray(u_drive, dtype=float)
+        ua = np.asarray(u_axes, dtype=float)
+        cmd = np.asarray(steer_cmd, dtype=float)
+        if ud.shape != (self.n,) or ua.shape != (4,) or cmd.shape != (self.n,):
+            raise InputError(f"PlanarPlant.step: shapes must be ({self.n},), (4,), ({self.n},)")
+        if not (np.isfinite(ud).all() and np.isfinite(ua).all() and np.isfinite(cmd).all()):
+            raise InputError("PlanarPlant.step: non-finite command")
+        self.step_unchecked(ud, ua, cmd)
+
+    def _reduced(self):
+        """Cached reduced mass matrix pieces for the current steering and (refreshed) mass matrix."""
+        N = self._basis()
+        if self._red_key is not self._N or self._mass_age >= self.mass_every:
+            if self._mass_age >= self.mass_every or self._M is None:
+                M = self._mass()
+                M[np.diag_indices(7)] += self.armature
+                self._M = M
+                self._mass_age = 0
+            k = N.shape[1]
+            T = np.zeros((7, k + 4))
+            T[:3, :k] = N
+            T[3:, k:] = np.eye(4)
+            Mri = np.linalg.inv(T.T @ self._M @ T)
+            self._P = T @ Mri @ (T.T @ self._M)  # mass-metric projector on the admissible velocities
+            self._G = T @ Mri @ T.T  # maps generalized force to admissible acceleration
+            self._red_key = N
+        self._mass_age += 1
+        return self._P, self._G
+
+    def step_unchecked(self, ud: np.ndarray, ua: np.ndarray, cmd: np.ndarray) -> None:
+        """:meth:`step` without the input checks (the follow loop validates once, upstream)."""
+        dt = self.dt
+        lo_d, hi_d = self.sat_drive
+        ud = np.minimum(np.maximum(ud, lo_d), hi_d)
+        ua = np.minimum(np.maximum(ua, self.sat_lo), self.sat_hi)
+        # steering servos (rate limited), then the admissible twist set of the new angles
+        d = (cmd - self.steer + math.pi) % (2.0 * math.pi) - math.pi
+        lim = self.max_steer_rate * dt
+        if np.abs(d).max() > 1e-12:
+            self.steer = self.steer + np.minimum(np.maximum(d, -lim), lim)
+        P, G = self._reduced()
+        nu_old = self.nu
+        nu = P @ nu_old  # lateral tyre impulse when the steering turned (module doc)
+        c, sn = np.cos(self.steer), np.sin(self.steer)
+        wx, wy = self._wx, self._wy
+        roll = c * (nu[0] - nu[2] * wy) + sn * (nu[1] + nu[2] * wx)
+        f = self.c_wheel * ud - self.b_wheel * roll
+        tau = self._tau
+        tau[0] = f @ c
+        tau[1] = f @ sn
+        tau[2] = f @ (wx * sn - wy * c)
+        tau[3:] = self.c_axes * ua - self.b_axes * nu[3:]
+        vfull = self._vfull
+        vfull[self.iv] = nu
+        h = pin.nonLinearEffects(self.model, self.data, self.q, vfull)[self.iv]
+        nu = nu + dt * (G @ (tau - h))
+        # integrate; axes stop at their hard travel (inelastic end stop)
+        vfull[self.iv] = nu * dt
+        q = pin.integrate(self.model, self.q, vfull)
+        qa = q[self.iq_axes]
+        hit = (qa < self.lower) | (qa > self.upper)
+        if hit.any():
+            q[self.iq_axes] = np.minimum(np.maximum(qa, self.lower), self.upper)
+            nu[3:][hit] = 0.0
+            self.hit_count += int(hit.sum())
+        self.hit_limit = hit
+        self.slip = float(np.abs(self._A @ nu_old[:3]).max())
+        self.rolled = self.rolled + dt * (c * (nu[0] - nu[2] * wy) + sn * (nu[1] + nu[2] * wx))
+        self.q = q
+        self.nu = nu
+        self.u_drive = ud
+        self.u_axes = ua
+        self.t += dt
+
+    def full_q(self) -> np.ndarray:
+        """Configuration (nq) with the MIWD steer and drive joints set from the servos and rolled distance."""
+        q = self.q.copy()
+        for i in range(self.n):
+            q[self.iq_steer[i]] = math.cos(self.steer[i])
+            q[self.iq_steer[i] + 1] = math.sin(self.steer[i])
+            ang = self.rolled[i] / WHEEL.radius_m
+            q[self.iq_drive[i]] = math.cos(ang)
+            q[self.iq_drive[i] + 1] = math.sin(ang)
+        return q
+
+    # -------------------------------------------------------------------------------------------------
+    def straight_line_model(self):
+        """Linear state-space model (A, B) of straight-line motion along base x at the current axis positions.
+
+        State [x_p, x_rx, x_lx, v_p, v_rx, v_lx] (axes relative to the platform), inputs [u_p, u_rx, u_lx] (V,
+        all wheels at u_p): ``M3 a = C u - b v`` with M3 the x/rx/lx block of the mass matrix (eq 41/43 of
+        the seed written in generalized coordinates). Used to test that the multibody plant and the linear
+        model are one physics.
+        """
+        M = self._mass()
+        M[np.diag_indices(7)] += self.armature
+        idx = [0, 3, 4]
+        M3 = M[np.ix_(idx, idx)]
+        Cm = np.diag([self.c_wheel * self.n, self.c_axes[0], self.c_axes[1]])
+        Bm = np.diag([self.b_wheel * self.n, self.b_axes[0], self.b_axes[1]])
+        Mi = np.linalg.inv(M3)
+        A = np.zeros((6, 6))
+        A[:3, 3:] = np.eye(3)
+        A[3:, 3:] = -Mi @ Bm
+        B = np.zeros((6, 3))
+        B[3:, :] = Mi @ Cm
+        return A, B

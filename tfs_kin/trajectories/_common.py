@@ -1,0 +1,154 @@
+"""Shared pieces of the trajectory module: per-DOF argument checks and Ruckig error mapping.
+
+Ruckig (community edition) is used for every jerk-limited profile; this module never touches its waypoint
+(cloud) feature. Ruckig reports a failed calculation either by raising ``ruckig.RuckigError`` or by returning an
+error :class:`ruckig.Result`; :func:`calculate` turns both into :class:`~tfs_kin.errors.TrajectoryError`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import ruckig
+
+from ..errors import InputError, TrajectoryError
+from ..validation import finite_array
+
+#: Absolute tolerance (m or rad) of every position-limit check. Ruckig's closed-form profiles reach their target
+#: to ~1e-12; a trajectory that ends exactly on a limit must not be rejected because of the last bit.
+POSITION_TOLERANCE = 1.0e-9
+
+#: Velocities and accelerations whose magnitude is below this fraction of the DOF's limit are "at rest" for
+#: the near-zero retry of :func:`calculate` (Ruckig can fail on denormal-sized current states).
+NEAR_ZERO_FRACTION = 1.0e-12
+
+SYNCHRONIZATION = {
+    "time": ruckig.Synchronization.Time,
+    "phase": ruckig.Synchronization.Phase,
+    "none": ruckig.Synchronization.No,
+}
+
+
+def dof_vector(value, name: str, dofs: int | None, *, positive: bool = False, default=None) -> np.ndarray:
+    """``value`` as a finite float vector of length ``dofs`` (a scalar is broadcast; ``None`` -> ``default``).
+
+    ``dofs=None`` accepts any length (the first vector of a call fixes it). ``positive`` requires every entry
+    to be > 0 (limits). Raises :class:`InputError` naming ``name``.
+    """
+    if value is None:
+        if default is None:
+            raise InputError(f"{name}: required")
+        value = default
+    arr = np.atleast_1d(finite_array(value, name))
+    if arr.ndim != 1:
+        raise InputError(f"{name}: expected a scalar or a 1-D vector, got shape {arr.shape}")
+    if dofs is not None:
+        if arr.size == 1 and dofs > 1:
+            arr = np.full(dofs, float(arr[0]))
+        elif arr.size != dofs:
+            raise InputError(f"{name}: expected {dofs} values (one per DOF), got {arr.size}")
+    if arr.size == 0:
+        raise InputError(f"{name}: needs at least one DOF")
+    if positive and not np.all(arr > 0.0):
+        k = int(np.argmin(arr > 0.0))
+        raise InputError(f"{name}: every limit must be > 0, DOF {k} is {arr[k]}")
+    return arr
+
+
+def position_bounds(min_position, max_position, dofs: int) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper position limits, (dofs,) each; ``None`` (or an infinite entry) means unbounded.
+
+    Raises :class:`InputError` on NaN, wrong length, or a lower limit above the upper one.
+    """
+    lo = _bound(min_position, "min_position", dofs, -math.inf)
+    hi = _bound(max_position, "max_position", dofs, math.inf)
+    if np.any(lo > hi):
+        k = int(np.argmax(lo > hi))
+        raise InputError(f"min_position > max_position for DOF {k} ({lo[k]} > {hi[k]})")
+    return lo, hi
+
+
+def _bound(value, name: str, dofs: int, fill: float) -> np.ndarray:
+    if value is None:
+        return np.full(dofs, fill)
+    try:
+        arr = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name}: not a numeric array ({exc})") from None
+    if arr.ndim != 1 or arr.size not in (1, dofs):
+        raise InputError(f"{name}: expected a scalar or {dofs} values, got shape {arr.shape}")
+    if np.any(np.isnan(arr)):
+        raise InputError(f"{name}: contains NaN (use None or +-inf for an unbounded DOF)")
+    return np.broadcast_to(arr, (dofs,)).astype(float)
+
+
+def synchronization(name: str) -> ruckig.Synchronization:
+    """Ruckig synchronisation mode for ``"time"`` (default), ``"phase"`` or ``"none"``."""
+    try:
+        return SYNCHRONIZATION[name]
+    except (KeyError, TypeError):
+        raise InputError(f"synchronization: {name!r} is not one of {', '.join(SYNCHRONIZATION)}") from None
+
+
+def limit_violation(traj: ruckig.Trajectory, lo: np.ndarray, hi: np.ndarray):
+    """First position limit crossed by ``traj``, checked at its exact extrema (Ruckig's ``position_extrema``).
+
+    Returns ``None`` when every DOF stays within ``[lo - tol, hi + tol]`` (tol = ``POSITION_TOLERANCE``),
+    else ``(dof, extreme value, limit)``.
+    """
+    for k, ext in enumerate(traj.position_extrema):
+        if ext.min < lo[k] - POSITION_TOLERANCE:
+            return k, ext.min, lo[k]
+        if ext.max > hi[k] + POSITION_TOLERANCE:
+            return k, ext.max, hi[k]
+    return None
+
+
+def snap_near_zero(values: list[float], limits: np.ndarray) -> list[float]:
+    """Entries smaller than ``NEAR_ZERO_FRACTION`` times their limit replaced by exactly 0."""
+    return [0.0 if abs(x) < NEAR_ZERO_FRACTION * lim else float(x) for x, lim in zip(values, limits)]
+
+
+def ruckig_message(exc: Exception | ruckig.Result) -> str:
+    """A one-line reason from a Ruckig exception or result code."""
+    if isinstance(exc, ruckig.Result):
+        return f"Ruckig returned {exc.name}"
+    text = " ".join(str(exc).split())
+    return text[:300] if text else type(exc).__name__
+
+
+def calculate(inp: ruckig.InputParameter, dofs: int, what: str) -> ruckig.Trajectory:
+    """Offline Ruckig ``calculate()`` of ``inp``; on failure one retry with near-zero current states snapped to
+    rest, then :class:`TrajectoryError` naming ``what`` and Ruckig's reason.
+
+    Ruckig fails (``ErrorExecutionTimeCalculation``) with extreme limit ratios and, rarely, on denormal-sized
+    velocities/accelerations; the retry covers the second case, whose effect on the result is below 1e-12 of
+    the limits. The returned trajectory has a finite duration.
+    """
+    otg = ruckig.Ruckig(dofs)
+    traj = ruckig.Trajectory(dofs)
+    reason = _try(otg, inp, traj)
+    if reason is not None:
+        v0, a0 = list(inp.current_velocity), list(inp.current_acceleration)
+        v1 = snap_near_zero(v0, np.asarray(inp.max_velocity))
+        a1 = snap_near_zero(a0, np.asarray(inp.max_acceleration))
+        if v1 != v0 or a1 != a0:
+            inp.current_velocity, inp.current_acceleration = v1, a1
+            if _try(otg, inp, traj) is None:
+                reason = None
+    if reason is None and not (math.isfinite(traj.duration) and traj.duration >= 0.0):
+        reason = f"non-finite duration {traj.duration}"
+    if reason is not None:
+        raise TrajectoryError(f"{what}: Ruckig could not compute a trajectory ({reason})")
+    return traj
+
+
+def _try(otg: ruckig.Ruckig, inp: ruckig.InputParameter, traj: ruckig.Trajectory) -> str | None:
+    try:
+        result = otg.calculate(inp, traj)
+    except (ruckig.RuckigError, RuntimeError, ValueError) as exc:
+        return ruckig_message(exc)
+    if result not in (ruckig.Result.Working, ruckig.Result.Finished):
+        return ruckig_message(result)
+    return None

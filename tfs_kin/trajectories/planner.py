@@ -1,0 +1,220 @@
+"""Offline point-to-point moves: synchronised, jerk-limited, ending at rest on the target (Ruckig ``calculate``).
+
+Community Ruckig accepts ``min_position``/``max_position`` but ignores them (see ``docs/trajectories.md``), so
+:func:`plan` enforces position limits itself:
+
+1. the target (and the current position) must lie within the limits, else :class:`TrajectoryError`;
+2. the time-optimal Ruckig trajectory is computed without position limits ("direct"); if its exact position
+   extrema stay within the limits it is returned unchanged -- its duration is bare Ruckig's;
+3. otherwise (the current velocity carries a DOF past a limit before it can turn round) every DOF brakes to
+   rest at once -- Ruckig's velocity interface with target velocity 0, the shortest jerk-limited stop -- and a
+   rest-to-rest move follows ("brake-then-move"). A rest-to-rest move between two points inside the box stays
+   inside it (checked; the phase-synchronised straight line is the fallback);
+4. if even the shortest stop crosses a limit, no trajectory can respect it: :class:`TrajectoryError`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import ruckig
+
+from ..errors import InputError, TrajectoryError
+from ..validation import finite_scalar
+from . import _common as C
+
+
+class PlannedTrajectory:
+    """A jerk-limited trajectory made of one or two Ruckig segments played back to back.
+
+    Attributes
+    ----------
+    duration : float
+        Total time (s) until every DOF is at rest on the target.
+    strategy : str
+        ``"direct"`` (bare Ruckig) or ``"brake-then-move"`` (see the module docstring).
+    dofs : int
+        Number of degrees of freedom.
+    segments : tuple of (float, ruckig.Trajectory)
+        Start time (s) and Ruckig trajectory of each segment.
+    """
+
+    def __init__(self, segments, strategy: str, target: np.ndarray):
+        self.segments = tuple(segments)
+        self.strategy = strategy
+        self.dofs = int(target.size)
+        self.target = target.copy()
+        last_start, last = self.segments[-1]
+        self.duration = float(last_start + last.duration)
+
+    def at_time(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity and acceleration, (dofs,) each, at time ``t`` (s) from the start.
+
+        ``t`` beyond :attr:`duration` returns the final state (at rest on the target); negative ``t`` raises
+        :class:`InputError`. Within a segment this is Ruckig's closed-form ``at_time`` (piecewise-cubic in t).
+        """
+        t = finite_scalar(t, "t")
+        if t < 0.0:
+            raise InputError(f"t: must be >= 0, got {t}")
+        t = min(t, self.duration)
+        start, seg = self.segments[0]
+        for s, g in self.segments[1:]:
+            if t >= s:
+                start, seg = s, g
+        p, v, a = seg.at_time(t - start)
+        return np.asarray(p, dtype=float), np.asarray(v, dtype=float), np.asarray(a, dtype=float)
+
+    def sample(self, dt: float = 1.0e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The trajectory on a uniform grid ``0, dt, 2 dt, ...`` plus the end time.
+
+        Returns ``(t, p, v, a)``: ``t`` (N,) s and ``p``, ``v``, ``a`` (N, dofs) in the DOFs' units.
+        """
+        dt = finite_scalar(dt, "dt", positive=True)
+        n = int(math.floor(self.duration / dt)) + 1
+        times = np.arange(n) * dt
+        if times[-1] < self.duration:
+            times = np.append(times, self.duration)
+        out = np.empty((3, times.size, self.dofs))
+        idx = 0
+        for i, (start, seg) in enumerate(self.segments):
+            end = self.segments[i + 1][0] if i + 1 < len(self.segments) else math.inf
+            while idx < times.size and (times[idx] < end or end == math.inf):
+                out[:, idx, :] = seg.at_time(float(times[idx]) - start)
+                idx += 1
+        return times, out[0], out[1], out[2]
+
+    def position_extrema(self) -> tuple[np.ndarray, np.ndarray]:
+        """Exact lowest and highest position of each DOF over the whole trajectory, (dofs,) each (Ruckig's
+        closed-form ``position_extrema`` of every segment)."""
+        lo = np.full(self.dofs, math.inf)
+        hi = np.full(self.dofs, -math.inf)
+        for _, seg in self.segments:
+            ext = seg.position_extrema
+            lo = np.minimum(lo, [e.min for e in ext])
+            hi = np.maximum(hi, [e.max for e in ext])
+        return lo, hi
+
+    def __repr__(self) -> str:
+        return f"PlannedTrajectory(dofs={self.dofs}, duration={self.duration:.6g} s, strategy={self.strategy!r})"
+
+
+def plan(
+    current,
+    target,
+    max_velocity,
+    max_acceleration,
+    max_jerk,
+    min_position=None,
+    max_position=None,
+    current_velocity=None,
+    current_acceleration=None,
+    *,
+    minimum_duration: float | None = None,
+    synchronization: str = "time",
+) -> PlannedTrajectory:
+    """Time-optimal jerk-limited move from the current state to ``target``, ending at rest (v = a = 0).
+
+    All DOFs arrive together (``synchronization="time"``; ``"phase"`` keeps them on a straight line when
+    possible, ``"none"`` lets each DOF finish on its own). Limits are symmetric per DOF: ``|v| <= max_velocity``,
+    ``|a| <= max_acceleration``, ``|da/dt| <= max_jerk`` (scalars are broadcast). ``min_position`` /
+    ``max_position`` (``None`` or +-inf entries = unbounded) are enforced by this function as described in the
+    module docstring. Units are the DOFs' own (m, rad) and s.
+
+    Parameters
+    ----------
+    current, target : array_like, (dofs,)
+        Current and target position.
+    current_velocity, current_acceleration : array_like, optional
+        Current state, zero by default.
+    minimum_duration : float, optional
+        Stretch the move to at least this duration (s).
+
+    Returns
+    -------
+    PlannedTrajectory
+
+    Raises
+    ------
+    InputError
+        NaN/inf, wrong lengths, non-positive limits.
+    TrajectoryError
+        Current or target position outside the limits, a stop that cannot avoid crossing a limit, or a Ruckig
+        calculation failure (e.g. ``ErrorExecutionTimeCalculation`` with extreme limit ratios).
+    """
+    p0 = C.dof_vector(current, "current", None)
+    dofs = p0.size
+    pf = C.dof_vector(target, "target", dofs)
+    vmax = C.dof_vector(max_velocity, "max_velocity", dofs, positive=True)
+    amax = C.dof_vector(max_acceleration, "max_acceleration", dofs, positive=True)
+    jmax = C.dof_vector(max_jerk, "max_jerk", dofs, positive=True)
+    v0 = C.dof_vector(current_velocity, "current_velocity", dofs, default=np.zeros(dofs))
+    a0 = C.dof_vector(current_acceleration, "current_acceleration", dofs, default=np.zeros(dofs))
+    lo, hi = C.position_bounds(min_position, max_position, dofs)
+    sync = C.synchronization(synchronization)
+    t_min = None
+    if minimum_duration is not None:
+        t_min = finite_scalar(minimum_duration, "minimum_duration", nonnegative=True)
+
+    _inside(p0, lo, hi, "current position")
+    _inside(pf, lo, hi, "target")
+
+    def move_input(start, v_start, a_start, sync_mode, min_dur):
+        inp = ruckig.InputParameter(dofs)
+        inp.current_position = start.tolist()
+        inp.current_velocity = list(v_start)
+        inp.current_acceleration = list(a_start)
+        inp.target_position = pf.tolist()
+        inp.target_velocity = [0.0] * dofs
+        inp.target_acceleration = [0.0] * dofs
+        inp.max_velocity = vmax.tolist()
+        inp.max_acceleration = amax.tolist()
+        inp.max_jerk = jmax.tolist()
+        inp.synchronization = sync_mode
+        if min_dur is not None and min_dur > 0.0:
+            inp.minimum_duration = min_dur
+        return inp
+
+    direct = C.calculate(move_input(p0, v0.tolist(), a0.tolist(), sync, t_min), dofs, "plan")
+    bounded = bool(np.any(np.isfinite(lo)) or np.any(np.isfinite(hi)))
+    if not bounded or C.limit_violation(direct, lo, hi) is None:
+        return PlannedTrajectory([(0.0, direct)], "direct", pf)
+
+    # brake every DOF to rest along the shortest jerk-limited stop, then move rest-to-rest
+    brake_inp = ruckig.InputParameter(dofs)
+    brake_inp.control_interface = ruckig.ControlInterface.Velocity
+    brake_inp.synchronization = ruckig.Synchronization.No
+    brake_inp.current_position = p0.tolist()
+    brake_inp.current_velocity = v0.tolist()
+    brake_inp.current_acceleration = a0.tolist()
+    brake_inp.target_velocity = [0.0] * dofs
+    brake_inp.target_acceleration = [0.0] * dofs
+    brake_inp.max_velocity = vmax.tolist()
+    brake_inp.max_acceleration = amax.tolist()
+    brake_inp.max_jerk = jmax.tolist()
+    brake = C.calculate(brake_inp, dofs, "plan (brake)")
+    crossed = C.limit_violation(brake, lo, hi)
+    if crossed is not None:
+        k, value, limit = crossed
+        raise TrajectoryError(
+            f"plan: DOF {k} cannot stop before its position limit {limit:.6g}: the shortest jerk-limited stop "
+            f"from v = {v0[k]:.6g}, a = {a0[k]:.6g} reaches {value:.6g}"
+        )
+    p_stop = np.asarray(brake.at_time(brake.duration)[0], dtype=float)
+    rest = [0.0] * dofs
+    remaining = None if t_min is None else max(t_min - brake.duration, 0.0)
+    for mode in (sync, ruckig.Synchronization.Phase):
+        move = C.calculate(move_input(p_stop, rest, rest, mode, remaining), dofs, "plan (rest-to-rest)")
+        if C.limit_violation(move, lo, hi) is None:
+            return PlannedTrajectory([(0.0, brake), (brake.duration, move)], "brake-then-move", pf)
+    k, value, limit = C.limit_violation(move, lo, hi)
+    raise TrajectoryError(
+        f"plan: no rest-to-rest move within the limits (DOF {k} reaches {value:.6g}, limit {limit:.6g})"
+    )
+
+
+def _inside(p: np.ndarray, lo: np.ndarray, hi: np.ndarray, what: str) -> None:
+    bad = (p < lo - C.POSITION_TOLERANCE) | (p > hi + C.POSITION_TOLERANCE)
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        raise TrajectoryError(f"plan: {what} of DOF {k} ({p[k]:.6g}) is outside [{lo[k]:.6g}, {hi[k]:.6g}]")
