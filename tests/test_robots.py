@@ -271,6 +271,18 @@ def test_loader_generates_into_cache_without_repo(tmp_path, monkeypatch):
     assert abs(tfs.total_mass_kg - 792.0) <= 0.5
 
 
+def test_robot_pickles_by_reloading(tfs):
+    import pickle
+
+    clone = pickle.loads(pickle.dumps(tfs))
+    assert clone.name == tfs.name and clone.model.nq == tfs.model.nq and clone.urdf_path == tfs.urdf_path
+    q = tfs.neutral()
+    np.testing.assert_allclose(
+        clone.frame_placement(q, "beam_center").homogeneous, tfs.frame_placement(q, "beam_center").homogeneous
+    )
+    assert {"xray_source", "xray_detector", "beam_center", "laser", "camera"} <= set(clone.frame_names)
+
+
 def test_repo_urdf_is_used_in_a_checkout(repo_root):
     assert tk.load_tfs().urdf_path == repo_root / "urdf" / "tfs.urdf"
     assert tk.load_pa10(1).urdf_path == repo_root / "urdf" / "pa10_rail1.urdf"

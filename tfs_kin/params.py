@@ -256,6 +256,11 @@ PLATFORM_OPEN_LOOP = ChannelModel("platform-open-loop", 57.59, 1.888, MASSES.tot
 PLATFORM_IDENTIFIED = ChannelModel(
     "platform", 85.94, 1.515, MASSES.total_kg, "G_pCL, Section 5.1 (closed-loop P fit, saturation modelled)"
 )
+#: Walk-calibrated platform (SPEC 3 "Known inconsistency"): cached result of the grey-box fit of C and b to the
+#: seed's described walk trial (5.3) by tfs_kin.dynamics.calibration.fit_walk_calibrated(); a test re-runs it.
+PLATFORM_WALK_CALIBRATED = ChannelModel(
+    "platform-walk-calibrated", 120.17, 0.1972, MASSES.total_kg, "grey-box fit to the described walk of 5.3"
+)
 HORIZONTAL_SIMPLE = ChannelModel(
     "horizontal", 2335.0, 4.14, MASSES.left_horizontal_kg + MASSES.left_vertical_kg, "Table 5 (simple)"
 )
@@ -406,6 +411,40 @@ class PA10:
 
 
 PA10_PARAMS = PA10()
+
+
+@dataclass(frozen=True)
+class PitchBracket:
+    """Source/detector bracket held by the PA-10 around the shoulder, and the pitch study's tolerances.
+
+    All geometry is an **assumption** (the seed shows a bracket in a figure without dimensions): a C-shaped
+    bracket whose source and detector faces sit on the beam axis either side of the glenohumeral centre and
+    whose spine is ``arc_depth_m`` from the beam axis, where the flange holds it (flange z towards the beam
+    centre, beam along flange x).
+    """
+
+    #: assumption: beam-centre distance from the flange (spine depth of the C), m
+    arc_depth_m: float = 0.40
+    #: assumption: source-to-detector face distance on the beam axis (clears a shoulder ~0.3 m deep), m
+    face_distance_m: float = 0.60
+    #: tracked = within these of the target (issue 8)
+    tol_position_m: float = 5.0 * MM
+    tol_orientation_rad: float = 2.0 * DEG
+    #: assumption: clearance kept between the arm (elbow, wrist centre) and the subject's body segments, m
+    subject_clearance_m: float = 0.10
+    #: assumption: radii of the subject's body segments used for clearance (thorax, upper arm, forearm), m
+    thorax_radius_m: float = 0.16
+    upper_arm_radius_m: float = 0.06
+    forearm_radius_m: float = 0.05
+    #: assumption: zero-phase low-pass of the landmark tracks before forming targets (pitching studies
+    #: typically filter joint centres at ~13-20 Hz), Hz
+    landmark_cutoff_hz: float = 18.0
+
+
+PITCH_BRACKET = PitchBracket()
+#: assumption: jerk limit of the PA-10 rails for time scaling (10 x PA10_PARAMS.rail_accel_mps2 per second,
+#: the same ratio as the arm joints' assumed jerk/acceleration), m/s^3
+PA10_RAIL_JERK_MPS3 = 50.0
 
 
 # ---------------------------------------------------------------------------------------------------------

@@ -116,7 +116,7 @@
     <inertial>
       <origin xyz="0 0 -0.05" rpy="0 0 0" />
       <mass value="3.04" />
-      <inertia ixx="0.0126666666667" ixy="0" ixz="0" iyy="0.0126666666667" iyz="0" izz="0.0202666666667" />
+      <inertia ixx="0.0126666666666667" ixy="0" ixz="0" iyy="0.0126666666666667" iyz="0" izz="0.0202666666666667" />
     </inertial>
     <visual>
       <origin xyz="0 0 -0.05" rpy="0 0 0" />
@@ -139,9 +139,9 @@
   </joint>
   <link name="pa10_link1">
     <inertial>
-      <origin xyz="0 0 0.074945686901" rpy="0 0 0" />
+      <origin xyz="0 0 0.0749456869009585" rpy="0 0 0" />
       <mass value="9.78" />
-      <inertia ixx="0.0892215154949" ixy="0" ixz="0" iyy="0.0892215154949" iyz="0" izz="0.0146073830032" />
+      <inertia ixx="0.0892215154949014" ixy="0" ixz="0" iyy="0.0892215154949014" iyz="0" izz="0.0146073830031949" />
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0" />
@@ -175,7 +175,7 @@
     <child link="pa10_link1" />
     <origin xyz="0 0 0" rpy="0 0 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-3.08923277603" upper="3.08923277603" effort="232" velocity="1" />
+    <limit lower="-3.08923277602996" upper="3.08923277602996" effort="232" velocity="1" />
   </joint>
   <link name="pa10_link2">
     <inertial>
@@ -200,15 +200,15 @@
   <joint name="j2" type="revolute">
     <parent link="pa10_link1" />
     <child link="pa10_link2" />
-    <origin xyz="0 0 0.317" rpy="-1.57079632679 0 0" />
+    <origin xyz="0 0 0.317" rpy="-1.5707963267949 0 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-1.58824961931" upper="1.58824961931" effort="232" velocity="1" />
+    <limit lower="-1.58824961931484" upper="1.58824961931484" effort="232" velocity="1" />
   </joint>
   <link name="pa10_link3">
     <inertial>
-      <origin xyz="0 0 0.136480686695" rpy="0 0 0" />
+      <origin xyz="0 0 0.136480686695279" rpy="0 0 0" />
       <mass value="3.52" />
-      <inertia ixx="0.0650057610905" ixy="0" ixz="0" iyy="0.0650057610905" iyz="0" izz="0.00495241339056" />
+      <inertia ixx="0.0650057610904603" ixy="0" ixz="0" iyy="0.0650057610904603" iyz="0" izz="0.00495241339055794" />
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0" />
@@ -240,9 +240,9 @@
   <joint name="j3" type="revolute">
     <parent link="pa10_link2" />
     <child link="pa10_link3" />
-    <origin xyz="0 0 0" rpy="1.57079632679 0 0" />
+    <origin xyz="0 0 0" rpy="1.5707963267949 0 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-3.03687289847" upper="3.03687289847" effort="100" velocity="2" />
+    <limit lower="-3.03687289847013" upper="3.03687289847013" effort="100" velocity="2" />
   </joint>
   <link name="pa10_link4">
     <inertial>
@@ -267,15 +267,15 @@
   <joint name="j4" type="revolute">
     <parent link="pa10_link3" />
     <child link="pa10_link4" />
-    <origin xyz="0 0 0.45" rpy="-1.57079632679 0 0" />
+    <origin xyz="0 0 0.45" rpy="-1.5707963267949 0 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-2.39110107523" upper="2.39110107523" effort="100" velocity="2" />
+    <limit lower="-2.39110107523223" upper="2.39110107523223" effort="100" velocity="2" />
   </joint>
   <link name="pa10_link5">
     <inertial>
-      <origin xyz="0 0 0.150690121786" rpy="0 0 0" />
+      <origin xyz="0 0 0.150690121786198" rpy="0 0 0" />
       <mass value="3.45" />
-      <inertia ixx="0.072558775549" ixy="0" ixz="0" iyy="0.072558775549" iyz="0" izz="0.00480632151556" />
+      <inertia ixx="0.0725587755490084" ixy="0" ixz="0" iyy="0.0725587755490084" iyz="0" izz="0.00480632151556157" />
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0" />
@@ -307,9 +307,9 @@
   <joint name="j5" type="revolute">
     <parent link="pa10_link4" />
     <child link="pa10_link5" />
-    <origin xyz="0 0 0" rpy="1.57079632679 0 0" />
+    <origin xyz="0 0 0" rpy="1.5707963267949 0 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-4.45058959259" upper="4.45058959259" effort="14.5" velocity="6.28318530718" />
+    <limit lower="-4.45058959258554" upper="4.45058959258554" effort="14.5" velocity="6.28318530717959" />
   </joint>
   <link name="pa10_link6">
     <inertial>
@@ -334,9 +334,9 @@
   <joint name="j6" type="revolute">
     <parent link="pa10_link5" />
     <child link="pa10_link6" />
-    <origin xyz="0 0 0.48" rpy="-1.57079632679 0 0" />
+    <origin xyz="0 0 0.48" rpy="-1.5707963267949 0 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-2.87979326579" upper="2.87979326579" effort="14.5" velocity="6.28318530718" />
+    <limit lower="-2.87979326579064" upper="2.87979326579064" effort="14.5" velocity="6.28318530717959" />
   </joint>
   <link name="pa10_link7">
     <inertial>
@@ -361,9 +361,9 @@
   <joint name="j7" type="revolute">
     <parent link="pa10_link6" />
     <child link="pa10_link7" />
-    <origin xyz="0 0 0" rpy="1.57079632679 0 0" />
+    <origin xyz="0 0 0" rpy="1.5707963267949 0 0" />
     <axis xyz="0 0 1" />
-    <limit lower="-4.45058959259" upper="4.45058959259" effort="14.5" velocity="6.28318530718" />
+    <limit lower="-4.45058959258554" upper="4.45058959258554" effort="14.5" velocity="6.28318530717959" />
   </joint>
   <link name="pa10_flange" />
   <joint name="pa10_flange_joint" type="fixed">

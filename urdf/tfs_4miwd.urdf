@@ -40,9 +40,9 @@
   </material>
   <link name="base_link">
     <inertial>
-      <origin xyz="-0.138950038042 0 0.576103453809" rpy="0 0 0" />
-      <mass value="676.702710372" />
-      <inertia ixx="203.769979815" ixy="0" ixz="-28.6690539033" iyy="201.359015358" iyz="0" izz="286.817119667" />
+      <origin xyz="-0.1389500380421 0 0.57610345380861" rpy="0 0 0" />
+      <mass value="676.702710372062" />
+      <inertia ixx="203.769979815326" ixy="0" ixz="-28.6690539033082" iyy="201.359015358241" iyz="0" izz="286.81711966696" />
     </inertial>
     <visual>
       <origin xyz="0 0 0.62" rpy="0 0 0" />
@@ -75,7 +75,7 @@
     <visual>
       <origin xyz="-0.41 0 1.165" rpy="0 0 0" />
       <geometry>
-        <box size="0.04 0.04 0.09" />
+        <box size="0.04 0.04 0.0899999999999999" />
       </geometry>
       <material name="laser" />
     </visual>
@@ -106,15 +106,15 @@
     <collision>
       <origin xyz="-0.41 0 1.165" rpy="0 0 0" />
       <geometry>
-        <box size="0.04 0.04 0.09" />
+        <box size="0.04 0.04 0.0899999999999999" />
       </geometry>
     </collision>
   </link>
   <link name="rx_carriage">
     <inertial>
-      <origin xyz="0 0 0.783374395073" rpy="0 0 0" />
+      <origin xyz="0 0 0.783374395072591" rpy="0 0 0" />
       <mass value="20" />
-      <inertia ixx="4.13786649118" ixy="0" ixz="0" iyy="4.14240344675" iyz="0" izz="0.102045827834" />
+      <inertia ixx="4.13786649118457" ixy="0" ixz="0" iyy="4.1424034467499" iyz="0" izz="0.102045827833993" />
     </inertial>
     <visual>
       <origin xyz="0 0 0.45" rpy="0 0 0" />
@@ -185,9 +185,9 @@
   </joint>
   <link name="lx_carriage">
     <inertial>
-      <origin xyz="0 0 0.783374395073" rpy="0 0 0" />
+      <origin xyz="0 0 0.783374395072591" rpy="0 0 0" />
       <mass value="20" />
-      <inertia ixx="4.13786649118" ixy="0" ixz="0" iyy="4.14240344675" iyz="0" izz="0.102045827834" />
+      <inertia ixx="4.13786649118457" ixy="0" ixz="0" iyy="4.1424034467499" iyz="0" izz="0.102045827833993" />
     </inertial>
     <visual>
       <origin xyz="0 0 0.45" rpy="0 0 0" />
@@ -272,7 +272,7 @@
   <joint name="laser_joint" type="fixed">
     <parent link="base_link" />
     <child link="laser" />
-    <origin xyz="-0.45 0 1.25" rpy="0 0 3.14159265359" />
+    <origin xyz="-0.45 0 1.25" rpy="0 0 3.14159265358979" />
   </joint>
   <link name="miwd_0_steer_axis" />
   <joint name="miwd_0_steer_axis_joint" type="fixed">
@@ -284,7 +284,7 @@
     <inertial>
       <origin xyz="0 0 0.175" rpy="0 0 0" />
       <mass value="4" />
-      <inertia ixx="0.0145333333333" ixy="0" ixz="0" iyy="0.0166666666667" iyz="0" izz="0.00453333333333" />
+      <inertia ixx="0.0145333333333333" ixy="0" ixz="0" iyy="0.0166666666666667" iyz="0" izz="0.00453333333333333" />
     </inertial>
     <visual>
       <origin xyz="0 0 0.175" rpy="0 0 0" />
@@ -305,7 +305,7 @@
     <child link="miwd_0_fork" />
     <origin xyz="0.35 0.6 0" rpy="0 0 0" />
     <axis xyz="0 0 1" />
-    <limit effort="30" velocity="6.28318530718" />
+    <limit effort="30" velocity="6.28318530717959" />
   </joint>
   <link name="miwd_0_contact" />
   <joint name="miwd_0_contact_joint" type="fixed">
@@ -316,18 +316,18 @@
   <link name="miwd_0_wheel">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0" />
-      <mass value="0.574322406984" />
-      <inertia ixx="0.000837553510186" ixy="0" ixz="0" iyy="0.00161528176964" iyz="0" izz="0.000837553510186" />
+      <mass value="0.574322406984384" />
+      <inertia ixx="0.00083755351018556" ixy="0" ixz="0" iyy="0.00161528176964358" iyz="0" izz="0.00083755351018556" />
     </inertial>
     <visual>
-      <origin xyz="0 0 0" rpy="1.57079632679 0 0" />
+      <origin xyz="0 0 0" rpy="1.5707963267949 0 0" />
       <geometry>
         <cylinder radius="0.075" length="0.025" />
       </geometry>
       <material name="wheel" />
     </visual>
     <collision>
-      <origin xyz="0 0 0" rpy="1.57079632679 0 0" />
+      <origin xyz="0 0 0" rpy="1.5707963267949 0 0" />
       <geometry>
         <cylinder radius="0.075" length="0.025" />
       </geometry>
@@ -350,7 +350,7 @@
     <inertial>
       <origin xyz="0 0 0.175" rpy="0 0 0" />
       <mass value="4" />
-      <inertia ixx="0.0145333333333" ixy="0" ixz="0" iyy="0.0166666666667" iyz="0" izz="0.00453333333333" />
+      <inertia ixx="0.0145333333333333" ixy="0" ixz="0" iyy="0.0166666666666667" iyz="0" izz="0.00453333333333333" />
     </inertial>
     <visual>
       <origin xyz="0 0 0.175" rpy="0 0 0" />
@@ -371,7 +371,7 @@
     <child link="miwd_1_fork" />
     <origin xyz="0.35 -0.6 0" rpy="0 0 0" />
     <axis xyz="0 0 1" />
-    <limit effort="30" velocity="6.28318530718" />
+    <limit effort="30" velocity="6.28318530717959" />
   </joint>
   <link name="miwd_1_contact" />
   <joint name="miwd_1_contact_joint" type="fixed">
@@ -382,18 +382,18 @@
   <link name="miwd_1_wheel">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0" />
-      <mass value="0.574322406984" />
-      <inertia ixx="0.000837553510186" ixy="0" ixz="0" iyy="0.00161528176964" iyz="0" izz="0.000837553510186" />
+      <mass value="0.574322406984384" />
+      <inertia ixx="0.00083755351018556" ixy="0" ixz="0" iyy="0.00161528176964358" iyz="0" izz="0.00083755351018556" />
     </inertial>
     <visual>
-      <origin xyz="0 0 0" rpy="1.57079632679 0 0" />
+      <origin xyz="0 0 0" rpy="1.5707963267949 0 0" />
       <geometry>
         <cylinder radius="0.075" length="0.025" />
       </geometry>
       <material name="wheel" />
     </visual>
     <collision>
-      <origin xyz="0 0 0" rpy="1.57079632679 0 0" />
+      <origin xyz="0 0 0" rpy="1.5707963267949 0 0" />
       <geometry>
         <cylinder radius="0.075" length="0.025" />
       </geometry>
@@ -416,7 +416,7 @@
     <inertial>
       <origin xyz="0 0 0.175" rpy="0 0 0" />
       <mass value="4" />
-      <inertia ixx="0.0145333333333" ixy="0" ixz="0" iyy="0.0166666666667" iyz="0" izz="0.00453333333333" />
+      <inertia ixx="0.0145333333333333" ixy="0" ixz="0" iyy="0.0166666666666667" iyz="0" izz="0.00453333333333333" />
     </inertial>
     <visual>
       <origin xyz="0 0 0.175" rpy="0 0 0" />
@@ -437,7 +437,7 @@
     <child link="miwd_2_fork" />
     <origin xyz="-1.65 0.625 0" rpy="0 0 0" />
     <axis xyz="0 0 1" />
-    <limit effort="30" velocity="6.28318530718" />
+    <limit effort="30" velocity="6.28318530717959" />
   </joint>
   <link name="miwd_2_contact" />
   <joint name="miwd_2_contact_joint" type="fixed">
@@ -448,18 +448,18 @@
   <link name="miwd_2_wheel">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0" />
-      <mass value="0.574322406984" />
-      <inertia ixx="0.000837553510186" ixy="0" ixz="0" iyy="0.00161528176964" iyz="0" izz="0.000837553510186" />
+      <mass value="0.574322406984384" />
+      <inertia ixx="0.00083755351018556" ixy="0" ixz="0" iyy="0.00161528176964358" iyz="0" izz="0.00083755351018556" />
     </inertial>
     <visual>
-      <origin xyz="0 0 0" rpy="1.57079632679 0 0" />
+      <origin xyz="0 0 0" rpy="1.5707963267949 0 0" />
       <geometry>
         <cylinder radius="0.075" length="0.025" />
       </geometry>
       <material name="wheel" />
     </visual>
     <collision>
-      <origin xyz="0 0 0" rpy="1.57079632679 0 0" />
+      <origin xyz="0 0 0" rpy="1.5707963267949 0 0" />
       <geometry>
         <cylinder radius="0.075" length="0.025" />
       </geometry>
@@ -482,7 +482,7 @@
     <inertial>
       <origin xyz="0 0 0.175" rpy="0 0 0" />
       <mass value="4" />
-      <inertia ixx="0.0145333333333" ixy="0" ixz="0" iyy="0.0166666666667" iyz="0" izz="0.00453333333333" />
+      <inertia ixx="0.0145333333333333" ixy="0" ixz="0" iyy="0.0166666666666667" iyz="0" izz="0.00453333333333333" />
     </inertial>
     <visual>
       <origin xyz="0 0 0.175" rpy="0 0 0" />
@@ -503,7 +503,7 @@
     <child link="miwd_3_fork" />
     <origin xyz="-1.65 -0.625 0" rpy="0 0 0" />
     <axis xyz="0 0 1" />
-    <limit effort="30" velocity="6.28318530718" />
+    <limit effort="30" velocity="6.28318530717959" />
   </joint>
   <link name="miwd_3_contact" />
   <joint name="miwd_3_contact_joint" type="fixed">
@@ -514,18 +514,18 @@
   <link name="miwd_3_wheel">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0" />
-      <mass value="0.574322406984" />
-      <inertia ixx="0.000837553510186" ixy="0" ixz="0" iyy="0.00161528176964" iyz="0" izz="0.000837553510186" />
+      <mass value="0.574322406984384" />
+      <inertia ixx="0.00083755351018556" ixy="0" ixz="0" iyy="0.00161528176964358" iyz="0" izz="0.00083755351018556" />
     </inertial>
     <visual>
-      <origin xyz="0 0 0" rpy="1.57079632679 0 0" />
+      <origin xyz="0 0 0" rpy="1.5707963267949 0 0" />
       <geometry>
         <cylinder radius="0.075" length="0.025" />
       </geometry>
       <material name="wheel" />
     </visual>
     <collision>
-      <origin xyz="0 0 0" rpy="1.57079632679 0 0" />
+      <origin xyz="0 0 0" rpy="1.5707963267949 0 0" />
       <geometry>
         <cylinder radius="0.075" length="0.025" />
       </geometry>

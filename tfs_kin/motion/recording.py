@@ -24,7 +24,7 @@ CANONICAL_JOINTS = (
 )
 
 #: Gaps up to this long are bridged by :meth:`Recording.fill_gaps` by default (s).
-DEFAULT_MAX_GAP_S = 0.25
+DEFAULT_MAX_GAP_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -203,7 +203,7 @@ def _check_gap_lengths(t: np.ndarray, miss: np.ndarray, max_gap: float, what: st
     edges = np.diff(np.concatenate(([0], m, [0])))
     starts = np.flatnonzero(edges == 1)
     ends = np.flatnonzero(edges == -1)  # exclusive
-    for s, e in zip(starts, ends):
+    for s, e in zip(starts, ends, strict=True):
         lo = t[s - 1] if s > 0 else t[s]
         hi = t[e] if e < t.size else t[e - 1]
         if hi - lo > max_gap + 1e-12:

@@ -40,7 +40,10 @@ def _from_dynamics(params: str):
         from ..dynamics import channel_parameters
     except ImportError:
         return None
-    raw = channel_parameters(params=params)
+    try:
+        raw = channel_parameters(params=params)
+    except (ImportError, AttributeError):  # the dynamics module is still incomplete in this build
+        return None
     out = {}
     for name in CHANNELS:
         ch = raw[name]

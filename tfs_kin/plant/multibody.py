@@ -42,6 +42,9 @@ from ..validation import finite_scalar
 from .channels import Channel, plant_channels
 
 AXES = ("rx", "lx", "rz", "lz")
+#: brake hold as a multiple of the identified damping (assumption: the seed gives no brake figure; a
+#: 792 kg platform at walking speed stops within a few tens of centimetres)
+BRAKE_FACTOR = 50.0
 
 
 class PlanarPlant:
@@ -62,7 +65,10 @@ class PlanarPlant:
 
     def __init__(self, robot, dt: float = 1e-3, params="walk-calibrated", max_steer_rate=None, q0=None):
         self.robot = robot
-        self.model = robot.model
+        # gravity compensation (eq 30) balances the verticals' weight exactly (the seed's eq 29 assumption): the
+        # plant's vertical input is the controller output on top of u_g, so the model runs without gravity
+        self.model = pin.Model(robot.model)
+        self.model.gravity = pin.Motion.Zero()
         self.data = self.model.createData()
         self.dt = finite_scalar(dt, "dt", positive=True)
         self.channels: dict[str, Channel] = params if isinstance(params, dict) else plant_channels(params)
@@ -84,6 +90,7 @@ class PlanarPlant:
         #: ticks between mass-matrix refreshes (it depends on the axis positions only, slowly)
         self.mass_every = 10
         self.max_steer_rate = float(LIMITS.steer_rate_rps if max_steer_rate is None else max_steer_rate)
+        self._steer_step = self.max_steer_rate * self.dt
         p = self.channels["platform"]
         self.c_wheel = p.force_per_volt_n / self.n
         self.b_wheel = p.damping_n_s_per_m / self.n
@@ -104,8 +111,9 @@ class PlanarPlant:
         self._M = None
 
     # -------------------------------------------------------------------------------------------------
-    def reset(self, q0=None, steer=None) -> None:
-        """Put the plant at rest at ``q0`` (default neutral) with steer angles ``steer`` (default 0)."""
+    def reset(self, q0=None, steer=None, nu=None) -> None:
+        """Put the plant at ``q0`` (default neutral) with steer angles ``steer`` (default 0), at rest or moving
+        with ``nu`` (7,: base twist + axis rates), projected on the twists the steering admits."""
         q = self.robot.neutral() if q0 is None else self.robot.check_q(q0).copy()
         self.q = q
         self.nu = np.zeros(7)
@@ -121,7 +129,11 @@ class PlanarPlant:
         self._mass_age = 0
         self.hit_limit = np.zeros(4, dtype=bool)
         self.hit_count = 0
-        self._basis()
+        self._brake_on = False
+        self._steer_changed()
+        if nu is not None:
+            self._reduced()
+            self.nu = self._P @ np.asarray(nu, dtype=float)
 
     def _mass(self) -> np.ndarray:
         M = pin.crba(self.model, self.data, self.q)
@@ -176,9 +188,9 @@ class PlanarPlant:
         self.step_unchecked(ud, ua, cmd)
 
     def _reduced(self):
-        """Cached reduced mass matrix pieces for the current steering and (refreshed) mass matrix."""
+        """Reduced mass-matrix pieces for the current steering, refreshed with the mass matrix."""
         N = self._basis()
-        if self._red_key is not self._N or self._mass_age >= self.mass_every:
+        if self._red_key is not N or self._mass_age >= self.mass_every or self._M is None:
             if self._mass_age >= self.mass_every or self._M is None:
                 M = self._mass()
                 M[np.diag_indices(7)] += self.armature
@@ -190,40 +202,51 @@ class PlanarPlant:
             T[3:, k:] = np.eye(4)
             Mri = np.linalg.inv(T.T @ self._M @ T)
             self._P = T @ Mri @ (T.T @ self._M)  # mass-metric projector on the admissible velocities
-            self._G = T @ Mri @ T.T  # maps generalized force to admissible acceleration
+            self._G = dt_G = T @ Mri @ T.T * self.dt  # generalized force -> admissible velocity change per tick
+            self._Gc = dt_G[:, :3]
+            self._Ga = dt_G[:, 3:]
             self._red_key = N
         self._mass_age += 1
-        return self._P, self._G
+
+    def _steer_changed(self) -> None:
+        c, sn = np.cos(self.steer), np.sin(self.steer)
+        self._W = np.stack([c, sn, self._wx * sn - self._wy * c], axis=1)  # wheel rolling Jacobian (n, 3)
+        self._basis()
 
     def step_unchecked(self, ud: np.ndarray, ua: np.ndarray, cmd: np.ndarray) -> None:
         """:meth:`step` without the input checks (the follow loop validates once, upstream)."""
-        dt = self.dt
         lo_d, hi_d = self.sat_drive
         ud = np.minimum(np.maximum(ud, lo_d), hi_d)
         ua = np.minimum(np.maximum(ua, self.sat_lo), self.sat_hi)
-        # steering servos (rate limited), then the admissible twist set of the new angles
+        nu = self.nu
+        # steering servos (rate limited); a turn re-projects the velocity (lateral tyre impulse, module doc)
         d = (cmd - self.steer + math.pi) % (2.0 * math.pi) - math.pi
-        lim = self.max_steer_rate * dt
-        if np.abs(d).max() > 1e-12:
-            self.steer = self.steer + np.minimum(np.maximum(d, -lim), lim)
-        P, G = self._reduced()
-        nu_old = self.nu
-        nu = P @ nu_old  # lateral tyre impulse when the steering turned (module doc)
-        c, sn = np.cos(self.steer), np.sin(self.steer)
-        wx, wy = self._wx, self._wy
-        roll = c * (nu[0] - nu[2] * wy) + sn * (nu[1] + nu[2] * wx)
-        f = self.c_wheel * ud - self.b_wheel * roll
-        tau = self._tau
-        tau[0] = f @ c
-        tau[1] = f @ sn
-        tau[2] = f @ (wx * sn - wy * c)
-        tau[3:] = self.c_axes * ua - self.b_axes * nu[3:]
+        turned = np.abs(d).max() > 1e-12
+        if turned:
+            self.steer = self.steer + np.minimum(np.maximum(d, -self._steer_step), self._steer_step)
+            self._steer_changed()
+            self.slip = float(np.abs(self._A @ nu[:3]).max())
+        self._reduced()
+        if turned:
+            nu = self._P @ nu
+        W = self._W
+        if self._brake_on:
+            # brakes engaged, drives disabled: strong viscous hold on every wheel and axis (assumption:
+            # BRAKE_FACTOR times the identified damping), no motor force
+            ud = ud * 0.0
+            ua = ua * 0.0
+            f = -BRAKE_FACTOR * self.b_wheel * (W @ nu[:3])
+            tau_ax = -BRAKE_FACTOR * self.b_axes * nu[3:]
+            self._brake_on = False
+        else:
+            f = self.c_wheel * ud - self.b_wheel * (W @ nu[:3])
+            tau_ax = self.c_axes * ua - self.b_axes * nu[3:]
         vfull = self._vfull
         vfull[self.iv] = nu
         h = pin.nonLinearEffects(self.model, self.data, self.q, vfull)[self.iv]
-        nu = nu + dt * (G @ (tau - h))
+        nu = nu + self._Gc @ (W.T @ f - h[:3]) + self._Ga @ (tau_ax - h[3:])
         # integrate; axes stop at their hard travel (inelastic end stop)
-        vfull[self.iv] = nu * dt
+        vfull[self.iv] = nu * self.dt
         q = pin.integrate(self.model, self.q, vfull)
         qa = q[self.iq_axes]
         hit = (qa < self.lower) | (qa > self.upper)
@@ -232,13 +255,16 @@ class PlanarPlant:
             nu[3:][hit] = 0.0
             self.hit_count += int(hit.sum())
         self.hit_limit = hit
-        self.slip = float(np.abs(self._A @ nu_old[:3]).max())
-        self.rolled = self.rolled + dt * (c * (nu[0] - nu[2] * wy) + sn * (nu[1] + nu[2] * wx))
+        self.rolled = self.rolled + self.dt * (W @ nu[:3])
         self.q = q
         self.nu = nu
         self.u_drive = ud
         self.u_axes = ua
-        self.t += dt
+        self.t += self.dt
+
+    def brake(self, engaged: bool = True) -> None:
+        """Disable the drives for the next step: zero motor force and, when ``engaged``, the brakes hold."""
+        self._brake_on = bool(engaged)
 
     def full_q(self) -> np.ndarray:
         """Configuration (nq) with the MIWD steer and drive joints set from the servos and rolled distance."""

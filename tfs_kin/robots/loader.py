@@ -82,7 +82,17 @@ class Robot:
         self.model.name = name
         self.data = self.model.createData()
 
+    def __reduce__(self):
+        # pickled (e.g. for joblib workers) as "reload this URDF": cheap, and independent of Pinocchio's own
+        # serialisation of Model/GeometryModel
+        return (_rebuild, (str(self.urdf_path), self.name, self.kind))
+
     # -- look-ups --------------------------------------------------------------------------------------
+    @property
+    def frame_names(self) -> list[str]:
+        """Names of every frame of the model (bodies, joints and the fixed frames of the URDF)."""
+        return [f.name for f in self.model.frames]
+
     def _joint_id(self, joint: str) -> int:
         if not isinstance(joint, str) or not self.model.existJointName(joint):
             raise ModelError(f"{self.name} has no joint {joint!r}; joints: {', '.join(self.joint_names)}")
@@ -171,6 +181,10 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nq={self.model.nq}, nv={self.model.nv}, urdf={self.urdf_path.name!r})"
+
+
+def _rebuild(path: str, name: str, kind: str) -> Robot:
+    return Robot(Path(path), name, kind, pin.JointModelPlanar() if kind == "tfs" else None)
 
 
 def load_tfs(variant: str = "2miwd") -> Robot:

@@ -55,10 +55,10 @@ COLOURS = {
 
 
 def _f(x: float) -> str:
-    """Deterministic float text: 12 significant digits, no negative zero."""
+    """Deterministic float text: 15 significant digits, no negative zero."""
     if abs(x) < 1e-15:
         return "0"
-    return f"{x:.12g}"
+    return f"{x:.15g}"
 
 
 def _vec(v: Sequence[float]) -> str:

@@ -91,23 +91,81 @@ def synchronization(name: str) -> ruckig.Synchronization:
         raise InputError(f"synchronization: {name!r} is not one of {', '.join(SYNCHRONIZATION)}") from None
 
 
-def limit_violation(traj: ruckig.Trajectory, lo: np.ndarray, hi: np.ndarray):
-    """First position limit crossed by ``traj``, checked at its exact extrema (Ruckig's ``position_extrema``).
+def limit_violation(traj: ruckig.Trajectory, lo, hi):
+    """First position limit crossed by ``traj``, checked at its exact extrema (:func:`dof_extrema`).
 
-    Returns ``None`` when every DOF stays within ``[lo - tol, hi + tol]`` (tol = ``POSITION_TOLERANCE``),
-    else ``(dof, extreme value, limit)``.
+    ``lo``/``hi`` are sequences of per-DOF limits (+-inf = unbounded, not checked). Returns ``None`` when every
+    DOF stays within ``[lo - tol, hi + tol]`` (tol = ``POSITION_TOLERANCE``), else ``(dof, extreme, limit)``.
     """
-    for k, ext in enumerate(traj.position_extrema):
-        if ext.min < lo[k] - POSITION_TOLERANCE:
-            return k, ext.min, lo[k]
-        if ext.max > hi[k] + POSITION_TOLERANCE:
-            return k, ext.max, hi[k]
+    for k, profile in enumerate(traj.profiles[0]):
+        low, high = lo[k], hi[k]
+        if low == -math.inf and high == math.inf:
+            continue
+        pmin, pmax = dof_extrema(profile)
+        if pmin < low - POSITION_TOLERANCE:
+            return k, pmin, low
+        if pmax > high + POSITION_TOLERANCE:
+            return k, pmax, high
     return None
+
+
+def dof_extrema(profile: ruckig.Profile) -> tuple[float, float]:
+    """Exact lowest and highest position of one DOF's Ruckig profile (its brake pre-phases included).
+
+    Written here because community Ruckig's ``Trajectory.position_extrema`` misses extrema inside phases
+    (pantor/ruckig#215, fixed only in Ruckig Pro; measured: 0.233 reported for a true 0.299). In each phase
+    the jerk j is constant, so v(s) = v + a s + j s^2 / 2 and p(s) = p + v s + a s^2 / 2 + j s^3 / 6: the
+    extrema are the phase boundaries and the roots of v(s) inside the phase. A phase whose boundary
+    velocities have the same sign and whose acceleration keeps its sign has a monotone v without a root, so
+    it is skipped.
+    """
+    P, V, A = profile.p, profile.v, profile.a
+    lo, hi = min(P), max(P)
+    T = J = None
+    for i in range(7):
+        if V[i] * V[i + 1] >= 0.0 and A[i] * A[i + 1] >= 0.0:
+            continue
+        if T is None:
+            T, J = profile.t, profile.j
+        lo, hi = _phase_extrema(T[i], J[i], A[i], V[i], P[i], lo, hi)
+    brake = profile.brake
+    if brake.duration > 0.0:
+        bt, bj, ba, bv, bp = brake.t, brake.j, brake.a, brake.v, brake.p
+        for i in range(2):
+            if bt[i] > 0.0:
+                lo, hi = min(lo, bp[i]), max(hi, bp[i])
+                lo, hi = _phase_extrema(bt[i], bj[i], ba[i], bv[i], bp[i], lo, hi)
+    return lo, hi
+
+
+def _phase_extrema(t: float, j: float, a: float, v: float, p: float, lo: float, hi: float):
+    """Widen (lo, hi) by the positions where v(s) = 0 for s in (0, t) within one constant-jerk phase."""
+    if t <= 0.0:
+        return lo, hi
+    if j == 0.0:
+        roots = (-v / a,) if a != 0.0 else ()
+    else:
+        disc = a * a - 2.0 * j * v
+        if disc < 0.0:
+            return lo, hi
+        r = math.sqrt(disc)
+        roots = ((-a + r) / j, (-a - r) / j)
+    for s in roots:
+        if 0.0 < s < t:
+            x = p + s * (v + s * (0.5 * a + s * j / 6.0))
+            lo, hi = min(lo, x), max(hi, x)
+    return lo, hi
+
+
+def trajectory_extrema(traj: ruckig.Trajectory) -> tuple[list[float], list[float]]:
+    """Exact per-DOF (min, max) positions of a Ruckig trajectory (lists of dofs floats)."""
+    ext = [dof_extrema(profile) for profile in traj.profiles[0]]
+    return [e[0] for e in ext], [e[1] for e in ext]
 
 
 def snap_near_zero(values: list[float], limits: np.ndarray) -> list[float]:
     """Entries smaller than ``NEAR_ZERO_FRACTION`` times their limit replaced by exactly 0."""
-    return [0.0 if abs(x) < NEAR_ZERO_FRACTION * lim else float(x) for x, lim in zip(values, limits)]
+    return [0.0 if abs(x) < NEAR_ZERO_FRACTION * lim else float(x) for x, lim in zip(values, limits, strict=True)]
 
 
 def ruckig_message(exc: Exception | ruckig.Result) -> str:

@@ -85,14 +85,13 @@ class PlannedTrajectory:
         return times, out[0], out[1], out[2]
 
     def position_extrema(self) -> tuple[np.ndarray, np.ndarray]:
-        """Exact lowest and highest position of each DOF over the whole trajectory, (dofs,) each (Ruckig's
-        closed-form ``position_extrema`` of every segment)."""
+        """Exact lowest and highest position of each DOF over the whole trajectory, (dofs,) each, from the
+        closed-form phases of every segment (not Ruckig's ``position_extrema``, which misses some)."""
         lo = np.full(self.dofs, math.inf)
         hi = np.full(self.dofs, -math.inf)
         for _, seg in self.segments:
-            ext = seg.position_extrema
-            lo = np.minimum(lo, [e.min for e in ext])
-            hi = np.maximum(hi, [e.max for e in ext])
+            seg_lo, seg_hi = C.trajectory_extrema(seg)
+            lo, hi = np.minimum(lo, seg_lo), np.maximum(hi, seg_hi)
         return lo, hi
 
     def __repr__(self) -> str:
@@ -158,6 +157,7 @@ def plan(
 
     _inside(p0, lo, hi, "current position")
     _inside(pf, lo, hi, "target")
+    _reachable_state(v0, a0, vmax, amax, jmax)
 
     def move_input(start, v_start, a_start, sync_mode, min_dur):
         inp = ruckig.InputParameter(dofs)
@@ -218,3 +218,25 @@ def _inside(p: np.ndarray, lo: np.ndarray, hi: np.ndarray, what: str) -> None:
     if np.any(bad):
         k = int(np.argmax(bad))
         raise TrajectoryError(f"plan: {what} of DOF {k} ({p[k]:.6g}) is outside [{lo[k]:.6g}, {hi[k]:.6g}]")
+
+
+def _reachable_state(v0: np.ndarray, a0: np.ndarray, vmax, amax, jmax) -> None:
+    """Reject a current state from which the velocity/acceleration limits cannot hold.
+
+    With |jerk| <= j the acceleration a0 needs a0^2/(2 j) of velocity change to return to 0, so the velocity
+    inevitably passes v0 + a0 |a0| / (2 j); beyond +-max_velocity (or |a0| > max_acceleration) every trajectory
+    violates a limit (Ruckig would brake back into them), so :class:`TrajectoryError`.
+    """
+    rel = 1.0 + 1.0e-9
+    v_ext = v0 + a0 * np.abs(a0) / (2.0 * jmax)
+    for bad, what in (
+        (np.abs(a0) > amax * rel, "acceleration is beyond max_acceleration"),
+        (np.abs(v0) > vmax * rel, "velocity is beyond max_velocity"),
+        (np.abs(v_ext) > vmax * rel, "acceleration carries the velocity past max_velocity"),
+    ):
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            raise TrajectoryError(
+                f"plan: the current {what} for DOF {k} (v = {v0[k]:.6g}, a = {a0[k]:.6g}): no trajectory "
+                "from this state respects the limits"
+            )

@@ -82,6 +82,7 @@ class OnlineSmoother:
         self._jmax = C.dof_vector(max_jerk, "max_jerk", n, positive=True)
         self._lo, self._hi = C.position_bounds(min_position, max_position, n)
         self._lo_list, self._hi_list = self._lo.tolist(), self._hi.tolist()
+        self._vmax_list = self._vmax.tolist()
         self._bounded = bool(np.any(np.isfinite(self._lo)) or np.any(np.isfinite(self._hi)))
         self._sync = C.synchronization(synchronization)
 
@@ -248,7 +249,24 @@ class OnlineSmoother:
     def _safe(self) -> bool:
         if not self._bounded:
             return True
-        return C.limit_violation(self._out.trajectory, self._lo, self._hi) is None
+        traj = self._out.trajectory
+        # cheap proof first: with |v| <= max_velocity (a state inside the limits never needs a Ruckig brake
+        # pre-phase) a DOF moves at most max_velocity * duration from where the trajectory starts
+        reach = traj.duration * 1.000001
+        p = self._inp.current_position
+        lo, hi, vmax = self._lo_list, self._hi_list, self._vmax_list
+        profiles = None
+        tol = C.POSITION_TOLERANCE
+        for k in range(self.dofs):
+            span = vmax[k] * reach
+            if lo[k] <= p[k] - span and p[k] + span <= hi[k]:
+                continue
+            if profiles is None:
+                profiles = traj.profiles[0]
+            pmin, pmax = C.dof_extrema(profiles[k])
+            if pmin < lo[k] - tol or pmax > hi[k] + tol:
+                return False
+        return True
 
     def _step_braking(self, changed: bool) -> None:
         out = self._out

@@ -27,10 +27,23 @@ import numpy as np
 import pinocchio as pin
 import umsgpack
 from meshcat.servers.tree import SceneTree, find_node, walk
-from meshcat.servers.zmqserver import VIEWER_ROOT, create_command
+from meshcat.servers.zmqserver import VIEWER_ROOT, create_command  # imported quietly by tfs_kin.viz
 
 from ..errors import InputError, ModelError
 from ..validation import finite_array
+
+try:  # the C implementation is ~10x faster on long animations; meshcat's pure-Python one is the fallback
+    import msgpack as _msgpack
+
+    def _ext(obj):
+        if isinstance(obj, umsgpack.Ext):  # meshcat packs numpy arrays (points, meshes) as extension types
+            return _msgpack.ExtType(obj.type, obj.data)
+        raise TypeError(f"cannot serialise {type(obj).__name__} for MeshCat")
+
+    def _packb(data) -> bytes:
+        return _msgpack.packb(data, use_bin_type=True, default=_ext)
+except ImportError:  # pragma: no cover - msgpack is optional
+    _packb = umsgpack.packb
 
 _HTML = """<!DOCTYPE html>
 <html>
@@ -78,7 +91,7 @@ class RecordingWindow:
     def send(self, command) -> None:
         data = command.lower()
         path = [p for p in data["path"].split("/") if p]
-        blob = umsgpack.packb(data)
+        blob = _packb(data)
         node = find_node(self.tree, path)
         kind = data["type"]
         if kind == "set_object":
@@ -202,9 +215,7 @@ def _segment_transform(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.nda
     return T, np.array([1.0, max(length, 1e-9), 1.0])
 
 
-def add_points(
-    vis: meshcat.Visualizer, name: str, points, color=(1.0, 0.8, 0.0), radius: float = 0.02
-) -> list[str]:
+def add_points(vis: meshcat.Visualizer, name: str, points, color=(1.0, 0.8, 0.0), radius: float = 0.02) -> list[str]:
     """Draw points (n, 3) in m as spheres of ``radius`` under node ``name``; returns the node paths."""
     pts = finite_array(points, f"{name} points", (None, 3))
     paths = []
@@ -260,7 +271,6 @@ def set_camera(vis: meshcat.Visualizer, position, target=(0.0, 0.0, 0.0)) -> Non
     p = finite_array(position, "camera position", (3,))
     t = finite_array(target, "camera target", (3,))
     # MeshCat's camera lives in a y-up frame: (x, y, z)_world -> (x, z, -y)_camera
-    vis["/Cameras/default"].set_transform(np.eye(4))
     vis["/Cameras/default/rotated/<object>"].set_property("position", [p[0] - t[0], p[2] - t[2], -(p[1] - t[1])])
     T = np.eye(4)
     T[:3, 3] = t

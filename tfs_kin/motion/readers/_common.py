@@ -68,7 +68,7 @@ def numeric_table(
             f"only {len(lines)} data row(s); need at least {min_rows}", path, first_line_no + len(lines)
         )
     text = "\n".join(lines)
-    if delimiter == "\t":
+    if delimiter == "\t" and _has_empty_field(text):
         text = _EMPTY_FIELD.sub("nan", text)
     try:
         data = np.loadtxt(io.StringIO(text), delimiter=delimiter, dtype=float, ndmin=2, comments=None)
@@ -85,6 +85,10 @@ def numeric_table(
             kind = "infinite value" if np.isinf(data[r]).any() else "NaN value"
             raise MotionFormatError(f"{kind} in column {int(np.argmax(bad[r])) + 1}", path, first_line_no + r)
     return data
+
+
+def _has_empty_field(text: str) -> bool:
+    return "\t\t" in text or "\t\n" in text or "\n\t" in text or text[:1] == "\t" or text[-1:] == "\t"
 
 
 def _locate_error(lines, path, first_line_no, ncols, delimiter) -> None:

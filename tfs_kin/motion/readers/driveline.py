@@ -71,6 +71,7 @@ def read_all(path: Path, *, text: str | None = None) -> list[Recording]:
         sub = table[idx]
         time = sub[:, cols["time"]]
         check_time(time, path, first_line)
+        time, regular = _regularise(time)
         pts = {lm: sub[:, [cols[lm + "_x"], cols[lm + "_y"], cols[lm + "_z"]]] for lm in landmarks}
         throw_side, how = _throwing_side(pts)
         glove_side = "left" if throw_side == "right" else "right"
@@ -113,6 +114,7 @@ def read_all(path: Path, *, text: str | None = None) -> list[Recording]:
                     "throwing_side": throw_side,
                     "handedness_from": how,
                     "events_s": ev,
+                    "time_regularised": regular,
                     "derived": {
                         "pelvis": "mid-point of the hip landmarks",
                         "chest": "centre-shoulder point (mid-point of the shoulder centres; seed eq 3)",
@@ -122,6 +124,20 @@ def read_all(path: Path, *, text: str | None = None) -> list[Recording]:
             )
         )
     return out
+
+
+def _regularise(time: np.ndarray) -> tuple[np.ndarray, bool]:
+    """The file rounds time to 4 decimals (1/360 s -> 0.0027 / 0.0028). When the mean step is within 0.1 % of
+    a whole rate (Hz) and every stamp is within that rounding (<= 6e-5 s) of the uniform grid at that rate,
+    return the grid, so the rate is exact; otherwise the stamps unchanged."""
+    n = time.size
+    rate = (n - 1) / (time[-1] - time[0])
+    nice = float(np.round(rate))
+    if nice > 0 and abs(nice - rate) <= 1e-3 * rate:
+        grid = time[0] + np.arange(n) / nice
+        if np.max(np.abs(grid - time)) <= 6e-5:
+            return grid, True
+    return time, False
 
 
 def _throwing_side(pts: dict[str, np.ndarray]) -> tuple[str, str]:

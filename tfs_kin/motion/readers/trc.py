@@ -48,7 +48,7 @@ def read(path: Path, *, up_axis: str = "y", text: str | None = None) -> Recordin
     vals = lines[2].split("\t")
     if len(vals) < len(keys):
         raise MotionFormatError(f"header has {len(keys)} keys but {len(vals)} values", path, 3)
-    header = {k.strip(): v.strip() for k, v in zip(keys, vals)}
+    header = {k.strip(): v.strip() for k, v in zip(keys, vals, strict=False)}
     try:
         n_markers = int(header["NumMarkers"])
         rate = float(header["DataRate"])

@@ -24,6 +24,7 @@ Everything is vectorised over leading dimensions (..., 4), so property tests can
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,6 +55,11 @@ class AxisBoxLimits:
         for a, b, name in ((0, 1, "rx/lx"), (2, 3, "rz/lz")):
             if max(self.lower_m[a], self.lower_m[b]) >= min(self.upper_m[a], self.upper_m[b]):
                 raise InputError(f"axis limits conflict: the travels of {name} do not overlap, so they cannot align")
+        # plain-float copies for the per-tick path
+        object.__setattr__(self, "_lo", [float(x) for x in self.lower_m])
+        object.__setattr__(self, "_hi", [float(x) for x in self.upper_m])
+        object.__setattr__(self, "_v", [float(x) for x in self.speed_mps])
+        object.__setattr__(self, "_a", [float(x) for x in self.accel_mps2])
 
     def bounds(self, q_axes, prev_v, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """(lo, hi) velocity bounds (..., 4) from positions q_axes and previous velocities prev_v (..., 4)."""
@@ -66,6 +72,23 @@ class AxisBoxLimits:
         hi = np.minimum(np.minimum(self.speed_mps, prev_v + adt), brake_hi)
         lo = np.maximum(np.maximum(-self.speed_mps, prev_v - adt), brake_lo)
         return lo, hi
+
+    def bounds_tick(self, q_axes, prev_v, dt: float) -> tuple[list, list]:
+        """:meth:`bounds` for one state, on plain floats (the 1 kHz hot path; tested equal to :meth:`bounds`)."""
+        lo_out, hi_out = [], []
+        for i in range(4):
+            a = self._a[i]
+            adt = a * dt
+            q = q_axes[i]
+            p = prev_v[i]
+            room_hi = self._hi[i] - q
+            room_lo = q - self._lo[i]
+            brake_hi = math.sqrt(adt * adt + 2.0 * a * (room_hi if room_hi > 0.0 else 0.0)) - adt
+            brake_lo = adt - math.sqrt(adt * adt + 2.0 * a * (room_lo if room_lo > 0.0 else 0.0))
+            vmax = self._v[i]
+            hi_out.append(min(vmax, p + adt, brake_hi))
+            lo_out.append(max(-vmax, p - adt, brake_lo))
+        return lo_out, hi_out
 
     def brake(self, prev_v, dt: float) -> np.ndarray:
         """Velocities one tick of maximal braking from prev_v: toward 0 by at most a dt, within the speed limit."""

@@ -1,0 +1,226 @@
+"""Compiled inner loop of :class:`tfs_kin.ik.PoseTracker` (pose error and one limited joint step).
+
+Why hand-written and compiled: one IK iteration has a budget of 25 us, and on small (5..6 x 7..9) matrices
+every NumPy call costs ~1 us of Python overhead, so the same arithmetic written with NumPy calls takes ~50 us.
+The functions below are plain NumPy/Python code; when :mod:`numba` is installed they are compiled (cached on
+disk), otherwise they run as they are (same results, slower). Pinocchio still does all kinematics (forward
+kinematics, frame Jacobians); these functions only do the linear algebra of eqs 115-134 on its outputs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:  # pragma: no cover - depends on the environment
+    import numba
+
+    def _jit(fn):
+        return numba.njit(cache=True, nogil=True)(fn)
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    HAVE_NUMBA = False
+
+    def _jit(fn):
+        return fn
+
+
+__all__ = ["HAVE_NUMBA", "log3", "pose_error6", "limited_step"]
+
+
+@_jit
+def log3(R):
+    """Rotation vector theta k of rotation matrix R (inverse Rodrigues; eq 96 with care near 0 and pi)."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    c = 0.5 * (tr - 1.0)
+    c = min(1.0, max(-1.0, c))
+    th = math.acos(c)
+    w = np.empty(3)
+    w[0] = R[2, 1] - R[1, 2]
+    w[1] = R[0, 2] - R[2, 0]
+    w[2] = R[1, 0] - R[0, 1]
+    if th < 1e-5:
+        return 0.5 * (1.0 + th * th / 6.0) * w  # w = 2 sin(th) k ~ 2 th k
+    if th < math.pi - 1e-3:
+        return (th / (2.0 * math.sin(th))) * w
+    # near pi: R = c I + (1 - c) k k^T + s [k]x, so k_i^2 = (R_ii - c) / (1 - c); pick the largest component
+    k = np.empty(3)
+    i = 0
+    for j in range(1, 3):
+        if R[j, j] > R[i, i]:
+            i = j
+    ki = math.sqrt(max(0.0, (R[i, i] - c) / (1.0 - c)))
+    for j in range(3):
+        if j == i:
+            k[j] = ki
+        else:
+            k[j] = 0.5 * (R[i, j] + R[j, i]) / ((1.0 - c) * ki)
+    if k[0] * w[0] + k[1] * w[1] + k[2] * w[2] < 0.0:
+        k = -k
+    n = math.sqrt(k[0] * k[0] + k[1] * k[1] + k[2] * k[2])
+    return (th / n) * k
+
+
+@_jit
+def pose_error6(Rc, tc, Rt, pt, axis, rho):
+    """Error e = [e_p; e_r] (world, eqs 118-125), |e_p|, theta and merit |e_p|^2 + (rho theta)^2.
+
+    axis < 0: e_r = R_c log3(R_c^T R_t); axis = k in 0..2: e_r = theta n taking R_c[:, k] onto R_t[:, k]
+    (antiparallel: pi about R_c's next column).
+    """
+    e = np.empty(6)
+    for i in range(3):
+        e[i] = pt[i] - tc[i]
+    if axis < 0:
+        r = log3(Rc.T @ Rt)
+        for i in range(3):
+            e[3 + i] = Rc[i, 0] * r[0] + Rc[i, 1] * r[1] + Rc[i, 2] * r[2]
+    else:
+        a0, a1, a2 = Rc[0, axis], Rc[1, axis], Rc[2, axis]
+        b0, b1, b2 = Rt[0, axis], Rt[1, axis], Rt[2, axis]
+        cx = a1 * b2 - a2 * b1
+        cy = a2 * b0 - a0 * b2
+        cz = a0 * b1 - a1 * b0
+        sn = math.sqrt(cx * cx + cy * cy + cz * cz)
+        cs = a0 * b0 + a1 * b1 + a2 * b2
+        if sn > 1e-12:
+            f = math.atan2(sn, cs) / sn
+            e[3], e[4], e[5] = cx * f, cy * f, cz * f
+        elif cs > 0.0:
+            e[3], e[4], e[5] = 0.0, 0.0, 0.0
+        else:
+            nxt = (axis + 1) % 3
+            e[3], e[4], e[5] = math.pi * Rc[0, nxt], math.pi * Rc[1, nxt], math.pi * Rc[2, nxt]
+    pos = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    ang = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
+    return e, pos, ang, pos * pos + rho * rho * ang * ang
+
+
+@_jit
+def _resolve(J, dz, b, use_b, cond_max, damping_max, damping_sigma):
+    """dq = J^+ dz, dq_ns = (I - J^+ J) b with the seed's truncation (eqs 131-134) and optional damping."""
+    n = J.shape[1]
+    U, S, Vt = np.linalg.svd(J, full_matrices=False)
+    m = S.shape[0]
+    dq = np.zeros(n)
+    dq_ns = np.zeros(n)
+    if m == 0 or not S[0] > 0.0:
+        if use_b:
+            dq_ns[:] = b
+        return dq, dq_ns, m, np.inf
+    r = 0
+    for i in range(m):  # sorted descending: keep while sigma_1 / sigma_i <= cond_max
+        if S[i] * cond_max < S[0]:
+            break
+        r += 1
+    lam2 = 0.0
+    if damping_max > 0.0 and S[r - 1] < damping_sigma:
+        x = S[r - 1] / damping_sigma
+        lam2 = damping_max * damping_max * (1.0 - x * x)
+    for i in range(r):
+        u = 0.0
+        for k in range(J.shape[0]):
+            u += U[k, i] * dz[k]
+        g = S[i] / (S[i] * S[i] + lam2)
+        for j in range(n):
+            dq[j] += g * u * Vt[i, j]
+    if use_b:
+        dq_ns[:] = b
+        for i in range(r):
+            p = 0.0
+            for j in range(n):
+                p += Vt[i, j] * b[j]
+            for j in range(n):
+                dq_ns[j] -= p * Vt[i, j]
+    ratio = S[0] / S[m - 1] if S[m - 1] > 0.0 else np.inf
+    return dq, dq_ns, m - r, ratio
+
+
+@_jit
+def limited_step(J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_max, damping_sigma):
+    """One joint step of eq 115 inside the box lo <= dq <= hi (saturation in the null space).
+
+    Task rows: [J_v; J_w] and [e_p; e_r] (axis < 0), or with a free axis k the two rotation rows projected on
+    the columns of R_c perpendicular to it (5-DOF). The twist is scaled by ``scale`` (the r_max sub-step,
+    eqs 126-128). Joints whose step leaves the box are fixed at the bound and the rest re-solved for the
+    remaining task (Flacco et al. 2012). Returns (dq, dq_ns, dropped, sigma_ratio); dq + dq_ns and dq are both
+    inside the box.
+    """
+    nv = J6.shape[1]
+    if axis < 0:
+        m = 6
+        J = J6.copy()
+        dz = scale * e6
+    else:
+        m = 5
+        J = np.empty((5, nv))
+        dz = np.empty(5)
+        for i in range(3):
+            dz[i] = scale * e6[i]
+            for j in range(nv):
+                J[i, j] = J6[i, j]
+        row = 3
+        for c in range(3):
+            if c == axis:
+                continue
+            s = Rc[0, c] * e6[3] + Rc[1, c] * e6[4] + Rc[2, c] * e6[5]
+            dz[row] = scale * s
+            for j in range(nv):
+                J[row, j] = Rc[0, c] * J6[3, j] + Rc[1, c] * J6[4, j] + Rc[2, c] * J6[5, j]
+            row += 1
+    dq, dq_ns, dropped, ratio = _resolve(J, dz, b, use_b, cond_max, damping_max, damping_sigma)
+    eps = 1e-12
+    free = np.ones(nv, dtype=np.bool_)
+    fixed = np.zeros(nv)
+    for _ in range(nv):
+        viol = False
+        for j in range(nv):
+            if free[j]:
+                f = dq[j] + dq_ns[j]
+                if f < lo[j] - eps or f > hi[j] + eps:
+                    viol = True
+                    fixed[j] = min(hi[j], max(lo[j], f))
+                    free[j] = False
+        if not viol:
+            break
+        nf = 0
+        for j in range(nv):
+            if free[j]:
+                nf += 1
+        if nf == 0:
+            dq[:] = fixed
+            dq_ns[:] = 0.0
+            break
+        cols = np.empty(nf, dtype=np.int64)
+        k = 0
+        for j in range(nv):
+            if free[j]:
+                cols[k] = j
+                k += 1
+        Jf = np.empty((m, nf))
+        dzf = dz.copy()
+        for i in range(m):
+            for j in range(nv):
+                if not free[j]:
+                    dzf[i] -= J[i, j] * fixed[j]
+            for k in range(nf):
+                Jf[i, k] = J[i, cols[k]]
+        bf = np.empty(nf)
+        for k in range(nf):
+            bf[k] = b[cols[k]]
+        sub, sub_ns, dropped, ratio = _resolve(Jf, dzf, bf, use_b, cond_max, damping_max, damping_sigma)
+        for j in range(nv):
+            if not free[j]:
+                dq[j] = fixed[j]
+                dq_ns[j] = 0.0
+        for k in range(nf):
+            dq[cols[k]] = sub[k]
+            dq_ns[cols[k]] = sub_ns[k]
+    # numerical safety: both candidate steps inside the box (null-space part trimmed first)
+    for j in range(nv):
+        dq[j] = min(hi[j], max(lo[j], dq[j]))
+        f = min(hi[j], max(lo[j], dq[j] + dq_ns[j]))
+        dq_ns[j] = f - dq[j]
+    return dq, dq_ns, dropped, ratio

@@ -1,0 +1,434 @@
+"""The curvilinear follow study (issue 9): recorded or synthetic motion -> sensors -> estimator -> controller
+-> Ruckig smoothing -> SteeringLimiter -> plant -> metrics -> report.
+
+One way for data to flow, one tick at a time (1 kHz by default):
+
+1. **motion**: :func:`tfs_kin.motion.synthetic` or :func:`tfs_kin.motion.load` + :func:`~tfs_kin.motion.preprocess`,
+   sampled at the control rate (:mod:`.follow_motion`);
+2. **sensors** (:mod:`.follow_sensors`): camera (60 Hz, latency, noise, dropouts, occlusions) and laser (50 Hz),
+   measured against the *simulated* platform and axes;
+3. **estimator** (:class:`tfs_kin.estimation.KinematicFilter`): joint and torso in the world frame, predicted
+   to the present tick, with a "predicting" flag;
+4. **controller** at ``controller_hz`` (:mod:`.follow_control`): a plan ``(p, v)`` of the 7 reference DOFs
+   ``[x, y, yaw, rx, lx, rz, lz]``;
+5. **Ruckig smoothing** (:class:`tfs_kin.trajectories.OnlineSmoother`): the reference is the plan's linear
+   extrapolation plus a Ruckig-smoothed blend ``delta``: at each new plan, the jump between the old and the new
+   extrapolation is put into ``delta``'s state and Ruckig brings ``delta`` back to rest at 0, jerk-limited. The
+   reference is thus continuous in position and velocity with bounded acceleration and jerk, and it does not
+   lag (a position-only Ruckig target arrives at rest, which lags a moving target by its braking distance);
+6. **SteeringLimiter** (:mod:`tfs_kin.wheels`): the platform twist (reference + pose feedback) to rate- and
+   acceleration-limited, rigid-body-consistent steer angles and drive speeds;
+7. **servos + plant** (:class:`tfs_kin.plant.PlanarPlant`): per-wheel drive voltage from the speed error and a
+   model feed-forward, per-axis PD with feed-forward (the seed's gains, eqs 19, 27, 38), saturated;
+8. **supervisor** (optional, e.g. :class:`tfs_kin.safety.Supervisor`): called every tick with the encoder
+   readings; when it disables the drives the same tick's voltages are zero and the brakes hold;
+9. **metrics** (SPEC section 9) and the **feasibility bound** (:mod:`.follow_bound`) -> :class:`StudyResult`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, ModelError
+from ..estimation import KinematicFilter
+from ..params import HORIZONTAL_PD, LIMITS, PLATFORM_PD, SATURATION_V, VERTICAL_PD
+from ..report import StudyResult
+from ..validation import choice, finite_scalar
+from .follow_control import CONTROLLERS, StationController, StationGeometry, WholeBodyController
+from .follow_motion import JOINTS, SIDES, SubjectMotion, subject_motion
+from .follow_sensors import SensorConfig, SensorStreams
+
+ACTIVITIES = ("gait", "curvilinear-walk", "chair-rise", "deep-knee-bend", "step-up", "step-down")
+VARIANTS = ("2miwd", "4miwd")
+PARAM_SETS = ("identified", "walk-calibrated")
+#: alignment deviation beyond which a tick counts as a constraint violation (the encoder watchdog's tolerance)
+ALIGNMENT_TOL_M = 0.005
+
+
+@dataclass(frozen=True)
+class FollowConfig:
+    """Inputs of one follow run (all SI). ``data`` is a motion file (else the synthetic ``activity``)."""
+
+    activity: str = "curvilinear-walk"
+    data: str | None = None
+    joint: str = "knee"
+    side: str = "left"
+    variant: str = "2miwd"
+    controller: str = "wholebody"
+    params: str = "walk-calibrated"
+    height_in: float = 66.0
+    seed: int = 0
+    duration_s: float | None = None
+    dt: float = 1e-3
+    controller_hz: float = 100.0
+    #: prediction horizon of the controllers beyond "now" (s): covers the servo lag
+    lookahead_s: float = 0.02
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+    bound: bool = True
+    #: "limiter": tfs_kin.wheels.SteeringLimiter every tick; "icr": the exact ICR inverse, steering rate
+    #: limited by the plant's servos only
+    steering: str = "limiter"
+
+    def checked(self) -> FollowConfig:
+        choice(self.activity, "activity", ACTIVITIES)
+        choice(self.joint, "joint", JOINTS)
+        choice(self.side, "side", SIDES)
+        choice(self.variant, "variant", VARIANTS)
+        choice(self.controller, "controller", CONTROLLERS)
+        choice(self.params, "params", PARAM_SETS)
+        choice(self.steering, "steering", ("limiter", "icr"))
+        finite_scalar(self.dt, "dt", positive=True)
+        finite_scalar(self.controller_hz, "controller_hz", positive=True)
+        if self.duration_s is not None:
+            finite_scalar(self.duration_s, "duration_s", positive=True)
+        if 1.0 / self.controller_hz < self.dt * (1 - 1e-9):
+            raise InputError("controller_hz: the controller cannot run faster than the control tick")
+        return self
+
+    def inputs(self) -> dict:
+        d = asdict(self)
+        d["sensors"] = asdict(self.sensors)
+        return d
+
+
+@dataclass
+class FollowRun:
+    """A finished run: the :class:`StudyResult`, the per-tick time series and the subject motion."""
+
+    result: StudyResult
+    series: dict
+    motion: SubjectMotion
+    config: FollowConfig
+    robot: object = None
+
+
+# --------------------------------------------------------------------------------------------------------
+def load_motion(cfg: FollowConfig):
+    """The recording the run follows: ``cfg.data`` loaded and preprocessed, or the synthetic activity."""
+    from .. import motion as tkm
+
+    if cfg.data is not None:
+        path = Path(cfg.data)
+        if not path.is_file():
+            raise InputError(f"--data: no such file {path}")
+        rec = tkm.load(path)
+        prep = getattr(tkm, "preprocess", None)
+        return prep(rec) if prep is not None else rec
+    synth = getattr(tkm, "synthetic", None)
+    if synth is None:
+        raise ModelError("tfs_kin.motion.synthetic is not available in this build: pass --data FILE")
+    return synth(cfg.activity, height_in=cfg.height_in, seed=cfg.seed)
+
+
+def _icr_command(icr, twist, current):
+    """Exact ICR inverse (tfs_kin.wheels) with each wheel flipped to the heading nearer ``current``."""
+    st = icr.inverse(twist, previous=current)
+    ang, spd = np.asarray(st.angles, dtype=float), np.asarray(st.speeds, dtype=float)
+    d = (ang - current + math.pi) % (2.0 * math.pi) - math.pi
+    flip = np.abs(d) > 0.5 * math.pi
+    ang = np.where(flip, (ang + 2.0 * math.pi) % (2.0 * math.pi) - math.pi, ang)
+    return ang, np.where(flip, -spd, spd)
+
+
+class _Estimators:
+    """Joint (3-D) and torso (x, y, yaw) filters fed by the sensor queues."""
+
+    def __init__(self, sc: SensorConfig):
+        self.joint = KinematicFilter(
+            3, order=1, process_noise=20.0, measurement_noise=max(sc.camera_noise_m, 1e-4),
+            stale_s=sc.camera_latency_s + 1.5 / sc.camera_hz,
+        )
+        self.torso = KinematicFilter(
+            3, order=1, process_noise=5.0, measurement_noise=max(sc.laser_noise_m, 1e-4),
+            stale_s=sc.laser_latency_s + 1.5 / sc.laser_hz, angle_dims=[2], gate_sigma=5.0,
+        )
+
+
+# --------------------------------------------------------------------------------------------------------
+def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=None, inject=(), progress=None,
+               **overrides) -> FollowRun:
+    """Run the closed loop of the module doc for ``cfg`` (fields may be overridden by keyword).
+
+    ``recording``: a :class:`tfs_kin.motion.Recording` to follow instead of loading ``cfg.data`` / the synthetic
+    activity. ``supervisor``: an object with ``step(t_s, inputs) -> outputs`` (``outputs.drives_enabled``,
+    ``.brakes_engaged``, ``.xray_on``) and ``event_dicts()``, e.g. :class:`tfs_kin.safety.Supervisor`; default
+    none (permissive). ``inject``: faults ``[(fault, t_s), ...]`` or ``"fault@t"`` strings, given to a default
+    :class:`tfs_kin.safety.Supervisor` when no supervisor is passed. ``progress``: callable(fraction) or None.
+    Returns a :class:`FollowRun`; typed errors (:mod:`tfs_kin.errors`) on bad input.
+    """
+    import tfs_kin as tk
+
+    from ..plant import PlanarPlant
+    from ..trajectories import OnlineSmoother
+
+    cfg = replace(cfg or FollowConfig(), **overrides).checked()
+    wall0 = time.perf_counter()
+    rec = recording if recording is not None else load_motion(cfg)
+    mot = subject_motion(rec, cfg.joint, cfg.side, cfg.dt, cfg.duration_s)
+    robot = tk.load_tfs(cfg.variant)
+    plant = PlanarPlant(robot, dt=cfg.dt, params=cfg.params)
+    geo = StationGeometry(robot)
+    dt = cfg.dt
+    K = mot.t.size
+    sc = cfg.sensors
+    streams = SensorStreams(sc, mot.duration_s, seed=cfg.seed)
+
+    # --- start on station, moving with the subject (a recording may start mid-stride) ------------------
+    ref_p = geo.station(mot.torso[0], mot.joint[0])
+    h0 = min(10, K - 1)
+    ref_v = (geo.station(mot.torso[h0], mot.joint[h0]) - ref_p) / (h0 * dt)
+    q0 = robot.neutral()
+    q0[0], q0[1], q0[2], q0[3] = ref_p[0], ref_p[1], math.cos(ref_p[2]), math.sin(ref_p[2])
+    for k, a in enumerate(("rx", "lx", "rz", "lz")):
+        q0[robot.q_index(a)] = ref_p[3 + k]
+    c0, s0 = math.cos(ref_p[2]), math.sin(ref_p[2])
+    tw0 = (c0 * ref_v[0] + s0 * ref_v[1], -s0 * ref_v[0] + c0 * ref_v[1], ref_v[2])
+    from ..wheels import IcrSolver, SteeringLimiter
+
+    icr = IcrSolver.from_robot(robot)
+    steer0, _ = _icr_command(icr, tw0, np.zeros(plant.n))
+    plant.reset(q0, steer0, np.concatenate([tw0, ref_v[3:]]))
+
+    supervisor = _make_supervisor(supervisor, inject)
+
+    # --- controller, smoother, steering ----------------------------------------------------------------
+    period = max(1, int(round(1.0 / (cfg.controller_hz * dt))))
+    controller_used = cfg.controller
+    if cfg.controller == "wholebody":
+        try:
+            ctrl = WholeBodyController(robot, period * dt, cfg.lookahead_s)
+        except (ModelError, ImportError):
+            ctrl, controller_used = StationController(geo, cfg.lookahead_s, True), "station"
+    elif cfg.controller == "station":
+        ctrl = StationController(geo, cfg.lookahead_s, True)
+    else:
+        ctrl = StationController(geo, 0.0, False)
+    feedforward = cfg.controller != "pd"
+    L = LIMITS
+    vmax = [L.platform_speed_mps] * 2 + [L.platform_yaw_rate_rps] + [L.horizontal_speed_mps] * 2 + [L.vertical_speed_mps] * 2
+    amax = [L.platform_accel_mps2] * 2 + [L.platform_yaw_accel_rps2] + [L.horizontal_accel_mps2] * 2 + [L.vertical_accel_mps2] * 2
+    jmax = [L.jerk_mps3] * 7
+    vlin, wmax = L.platform_speed_mps, L.platform_yaw_rate_rps
+    blend = OnlineSmoother(7, dt, max_velocity=vmax, max_acceleration=amax, max_jerk=jmax,
+                           initial_position=[0.0] * 7, synchronization="none")
+    limiter = SteeringLimiter(icr, dt=dt)
+    limiter.reset(plant.steer)
+    for _ in range(int(2.0 / dt)):  # bring the wheel commands up to the initial motion (it starts at rest)
+        _, ach = limiter.step(tw0)
+        if abs(ach[0] - tw0[0]) + abs(ach[1] - tw0[1]) + abs(ach[2] - tw0[2]) < 1e-9:
+            break
+    lim_step = limiter.step if cfg.steering == "limiter" else None
+    fallback_ticks = 0
+
+    # --- servo gains (seed eqs 19, 27, 38) and feed-forward masses -----------------------------------
+    kp_pose = PLATFORM_PD.kp_v_per_m / PLATFORM_PD.kd_v_s_per_m  # 1/s: the PD's zero, as a pose-to-twist gain
+    kv_drive = PLATFORM_PD.kd_v_s_per_m
+    kp_ax = np.array([HORIZONTAL_PD.kp_v_per_m] * 2 + [VERTICAL_PD.kp_v_per_m] * 2)
+    kd_ax = np.array([HORIZONTAL_PD.kd_v_s_per_m] * 2 + [VERTICAL_PD.kd_v_s_per_m] * 2)
+    M = plant._mass() + np.diag(plant.armature)
+    m_ax = np.diag(M)[3:].copy()
+    m_couple = M[0, 3:].copy()  # platform-x coupling of each axis (the horizontal axes' masses)
+    m_wheel = M[0, 0] / plant.n
+    n = plant.n
+    wx, wy = plant._wx, plant._wy
+
+    est = _Estimators(sc)
+    cam_q: list = []  # (t_arrive, t_capture, z)
+    las_q: list = []
+    ic = il = 0
+    n_cam, n_las = streams.cam_t.size, streams.las_t.size
+
+    # --- recording buffers -------------------------------------------------------------------------------
+    S_pose = np.empty((K, 3))
+    S_axes = np.empty((K, 4))
+    S_nu = np.empty((K, 7))
+    S_ud = np.empty((K, n))
+    S_ua = np.empty((K, 4))
+    S_steer = np.empty((K, n))
+    S_speed = np.empty((K, n))
+    S_ref = np.empty((K, 7))
+    S_blend = np.empty((K, 7))
+    S_pred = np.zeros((K, 2), dtype=bool)
+    S_xray = np.ones(K, dtype=bool)
+    S_drives = np.ones(K, dtype=bool)
+    S_slip = np.empty(K)
+    S_est = np.full((K, 6), np.nan)  # joint (3) and torso (3) estimates at "now", held between controller ticks
+    est_j = est_t = np.full(3, np.nan)
+    S_twist_err = np.empty(K)
+
+    plan_p, plan_v, t_plan = ref_p.copy(), ref_v.copy(), 0.0
+    prev_speed = plant.wheel_speeds()
+    joint_fn = lambda t: est.joint.predict(t)  # noqa: E731
+    torso_fn = lambda t: est.torso.predict(t)  # noqa: E731
+    sup_inputs = None
+    if supervisor is not None:
+        from ..safety.supervisor import SafetyInputs
+    bc_x0, lz_i = geo.bc_x0, 3
+    ctrl_ticks = 0
+    step_plant = plant.step_unchecked
+    report_every = max(1, K // 50)
+    drives_on = True
+    for k in range(K):
+        t = k * dt
+        q = plant.q
+        yaw = math.atan2(q[3], q[2])
+        c, s = math.cos(yaw), math.sin(yaw)
+        ax = q[plant.iq_axes]
+        # 2. sensors: capture on this tick, deliver after the latency
+        while ic < n_cam and streams.cam_t[ic] <= t + 1e-12:
+            bc = np.array([q[0] + c * (bc_x0 + ax[1]) - s * geo.bc_y, q[1] + s * (bc_x0 + ax[1]) + c * geo.bc_y, ax[lz_i]])
+            tc, z = streams.camera(ic, mot.joint[k], (q[0], q[1], yaw), bc)
+            cam_q.append((tc + sc.camera_latency_s, tc, z))
+            ic += 1
+        while il < n_las and streams.las_t[il] <= t + 1e-12:
+            lxy = (q[0] + c * geo.laser_xy[0] - s * geo.laser_xy[1], q[1] + s * geo.laser_xy[0] + c * geo.laser_xy[1])
+            tl, z = streams.laser(il, mot.chest[k, :2], mot.torso[k, 2], (q[0], q[1], yaw), lxy)
+            las_q.append((tl + sc.laser_latency_s, tl, z))
+            il += 1
+        # 3. estimator
+        while cam_q and cam_q[0][0] <= t + 1e-12:
+            _, tc, z = cam_q.pop(0)
+            est.joint.update(tc, z)
+        while las_q and las_q[0][0] <= t + 1e-12:
+            _, tl, z = las_q.pop(0)
+            if est.torso.initialised:  # keep the yaw continuous with the filter state
+                z[2] = est.torso.x[2, 0] + ((z[2] - est.torso.x[2, 0] + math.pi) % (2 * math.pi) - math.pi)
+            est.torso.update(tl, z)
+        ready = est.joint.initialised and est.torso.initialised
+        # 4. controller -> plan; 5. blend the jump with Ruckig
+        tau = t - t_plan
+        if ready and k % period == 0:
+            old_p = plan_p + plan_v * tau
+            old_v = plan_v
+            plan_p, plan_v = ctrl.plan(t, joint_fn, torso_fn, ref_p, ref_v)
+            est_j, _ = est.joint.predict(t)
+            est_t, _ = est.torso.predict(t)
+            plan_p[2] = old_p[2] + ((plan_p[2] - old_p[2] + math.pi) % (2 * math.pi) - math.pi)
+            bp, bv, ba = blend.position, blend.velocity, blend.acceleration
+            blend.reset(bp + old_p - plan_p, bv + old_v - plan_v, ba)
+            t_plan, tau = t, 0.0
+            ctrl_ticks += 1
+        bp, bv, ba = blend.update([0.0] * 7)
+        ref_p = plan_p + plan_v * (tau + dt) + np.array(bp)
+        ref_v = plan_v + np.array(bv)
+        ref_a = np.array(ba)
+        # 6. platform twist: reference + pose feedback, in the base frame, through the steering limiter
+        ex, ey = ref_p[0] - q[0], ref_p[1] - q[1]
+        eth = (ref_p[2] - yaw + math.pi) % (2.0 * math.pi) - math.pi
+        vxr = c * ref_v[0] + s * ref_v[1]
+        vyr = -s * ref_v[0] + c * ref_v[1]
+        twx, twy = vxr + kp_pose * (c * ex + s * ey), vyr + kp_pose * (-s * ex + c * ey)
+        twz = min(max(ref_v[2] + kp_pose * eth, -wmax), wmax)
+        sp = math.hypot(twx, twy)
+        if sp > vlin:  # the pose feedback never asks for more than the platform's speed limit
+            twx, twy = twx * vlin / sp, twy * vlin / sp
+        tw = (twx, twy, twz)
+        if lim_step is not None:
+            states, achieved = lim_step(tw)
+            angles, speeds = states.angles, states.speeds
+            if not (np.isfinite(speeds).all() and np.isfinite(angles).all()):
+                # safe fallback: the exact ICR inverse, flipped to the nearer heading; the plant's steering
+                # servos rate-limit it. Counted in the metrics.
+                angles, speeds = _icr_command(icr, tw, plant.steer)
+                achieved = tw
+                limiter.reset(angles)
+                fallback_ticks += 1
+        else:
+            angles, speeds = _icr_command(icr, tw, plant.steer)
+            achieved = tw
+        # 7. servos
+        nu = plant.nu
+        roll = plant._W @ nu[:3]
+        ud = kv_drive * (speeds - roll)
+        if feedforward:
+            acc = (speeds - prev_speed) / dt
+            ud += (plant.b_wheel * speeds + m_wheel * acc) / plant.c_wheel
+        prev_speed = speeds
+        e_ax = ref_p[3:] - ax
+        ua = kp_ax * e_ax + kd_ax * (ref_v[3:] - nu[3:])
+        # decoupling: the horizontal axes feel the platform's base-x acceleration (seed 8.2, eq 41)
+        axr = c * ref_a[0] + s * ref_a[1]
+        if feedforward:
+            ua += (m_ax * ref_a[3:] + m_couple * axr + plant.b_axes * ref_v[3:]) / plant.c_axes
+        else:
+            ua += m_couple * axr / plant.c_axes
+        # 8. supervisor: may cut the drives (zero voltage, brakes) and the x-ray within this tick
+        if supervisor is not None:
+            sup_inputs = SafetyInputs(rx_m=float(ax[0]), lx_m=float(ax[1]), rz_m=float(ax[2]), lz_m=float(ax[3]))
+            out = supervisor.step(t, sup_inputs)
+            drives_on = bool(out.drives_enabled)
+            S_xray[k] = bool(out.xray_on)
+            if not drives_on:
+                ud = np.zeros(n)
+                ua = np.zeros(4)
+                plant.brake(bool(out.brakes_engaged))
+        S_drives[k] = drives_on
+        step_plant(ud, ua, angles)
+        # 9. record
+        S_pose[k] = plant.q[0], plant.q[1], math.atan2(plant.q[3], plant.q[2])
+        S_axes[k] = plant.q[plant.iq_axes]
+        S_nu[k] = plant.nu
+        S_ud[k] = plant.u_drive
+        S_ua[k] = plant.u_axes
+        S_steer[k] = plant.steer
+        S_speed[k] = speeds
+        S_ref[k] = ref_p
+        S_blend[k] = bp
+        S_slip[k] = plant.slip
+        S_est[k, :3] = est_j
+        S_est[k, 3:] = est_t
+        S_twist_err[k] = abs(achieved[0] - tw[0]) + abs(achieved[1] - tw[1]) + abs(achieved[2] - tw[2])
+        if ready:
+            S_pred[k] = est.joint.predicting(t), est.torso.predicting(t)
+        else:
+            S_pred[k] = True, True
+        if progress is not None and k % report_every == 0:
+            progress(k / K)
+    loop_wall = time.perf_counter() - wall0
+    series = {
+        "t": mot.t, "pose": S_pose, "axes": S_axes, "nu": S_nu, "u_drive": S_ud, "u_axes": S_ua,
+        "steer": S_steer, "speed_cmd": S_speed, "ref": S_ref, "blend": S_blend, "predicting": S_pred, "xray_on": S_xray,
+        "drives_enabled": S_drives, "slip": S_slip, "estimate": S_est, "twist_excess": S_twist_err,
+    }
+    from .follow_metrics import follow_metrics
+
+    metrics = follow_metrics(series, mot, plant, geo, limiter)
+    metrics["controller_ticks"] = ctrl_ticks
+    metrics["steering_fallback_ticks"] = fallback_ticks
+    extra = {}
+    if cfg.bound:
+        from .follow_bound import feasibility_bound
+
+        bound = feasibility_bound(mot, plant, geo)
+        metrics.update({f"bound_{k}": v for k, v in bound.items()})
+    wall = time.perf_counter() - wall0
+    inputs = cfg.inputs()
+    inputs.update(controller_used=controller_used, recording=getattr(rec, "name", None),
+                  torso_source=mot.torso_source, joint_name=mot.joint_name, duration_s=mot.duration_s,
+                  loop_wall_s=loop_wall)
+    events = supervisor.event_dicts() if supervisor is not None else None
+    result = StudyResult("follow", inputs, metrics, wall, simulated_s=mot.duration_s, events=events, extra=extra)
+    return FollowRun(result, series, mot, cfg, robot)
+
+
+def _make_supervisor(supervisor, inject):
+    if supervisor is not None or not inject:
+        return supervisor
+    from ..safety import supervisor as sup_mod
+    from ..safety.faults import FaultInjector, Injection, parse_inject
+
+    items = []
+    for it in inject:
+        if isinstance(it, str):
+            items.append(parse_inject(it))
+        else:
+            fault, t_s = it
+            items.append(Injection(float(t_s), str(fault)))
+    sup = sup_mod.Supervisor(injector=FaultInjector(items))
+    sup.arm("auto", xray=True)
+    return sup

@@ -1,0 +1,554 @@
+"""Steering-limited execution of platform twists on steered wheels ("pseudo-omnidirectional" motion).
+
+See docs/wheels.md for the method and its guarantees. In short, every tick the limiter picks the next
+*realised* twist itself and derives all wheel commands from that one twist, so the commands are consistent with a
+rigid body by construction. The twist is searched on short line segments in twist space (continue the previous
+twist step, then head for the desired twist) for the largest step whose per-wheel steer-angle and drive-speed
+changes are inside the rate and acceleration limits. Wheels are only re-steered freely at standstill.
+
+The per-tick code works on plain floats (no array allocation on the hot path) because the whole-body tracker
+and the follow study call it every 1 kHz tick.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import InputError
+from ..params import DEG, LIMITS
+from ..validation import finite_scalar
+from .icr import IcrSolver, WheelStates
+
+_PI = math.pi
+_HALF_PI = 0.5 * math.pi
+_TWO_PI = 2.0 * math.pi
+_INF = float("inf")
+# continuation scales tried (nearest to 1 first) when continuing the previous twist step breaks a limit
+_LAMBDAS = (0.97, 1.03, 0.9, 1.1, 0.75, 1.25, 0.5, 1.5, 0.25, 1.75, 0.0, 2.0)
+
+
+def _profile(e, w0: float, dt: float, wmax: float, amax: float) -> float:
+    """Next steer rate (rad/s) of a free heading: time-optimal rate/acceleration-limited approach to the heading
+    error ``e`` (rad; ``None``: just brake to rest). The rate is the largest from which the remaining angle can
+    still be braked, ``w = -a dt/2 + sqrt((a dt/2)^2 + 2 a |e|)``, clipped to the acceleration band; the last
+    step lands exactly (returns ``e / dt``)."""
+    acc_dt = amax * dt
+    lo, hi = max(-wmax, w0 - acc_dt), min(wmax, w0 + acc_dt)
+    if e is None:
+        return min(max(0.0, lo), hi)
+    half = 0.5 * acc_dt
+    want = math.copysign(min(wmax, -half + math.sqrt(half * half + 2.0 * amax * abs(e))), e)
+    w1 = min(max(want, lo), hi)
+    snap = e / dt
+    if lo <= snap <= hi and abs(e) <= abs(w1) * dt + 1e-15:
+        return snap
+    return w1
+
+
+def _wrap(a: float) -> float:
+    if a > _PI:
+        a -= _TWO_PI
+    elif a <= -_PI:
+        a += _TWO_PI
+    return a
+
+
+class SteeringLimiter:
+    """Turn desired platform twists into rate/acceleration-limited, rigid-body-consistent wheel commands.
+
+    Args:
+        solver: the :class:`IcrSolver` of the wheel layout.
+        dt: tick length, s.
+        max_steer_rate: rad/s (default ``params.LIMITS.steer_rate_rps``).
+        max_steer_accel: rad/s^2 (default ``params.LIMITS.steer_accel_rps2``).
+        max_drive_speed: m/s (default ``params.LIMITS.drive_speed_mps``).
+        max_drive_accel: m/s^2 (default ``params.LIMITS.drive_accel_mps2``).
+        flip_hysteresis: rad; the stop-to-re-steer decision and the coordinated flip choice switch only when the
+            other option is better by this margin (default 10 degrees).
+        angles: initial steer angles (rad), default all 0. The platform starts at rest.
+        search_iterations: maximum false-position iterations of the step search per tick.
+
+    Attributes:
+        fallback_ticks: number of ticks on which no candidate met every limit (see docs: can only happen when a
+            desired twist reverses the steering of a wheel that turns fast at a low drive speed); the command
+            of least normalised excess was used and ``last_excess`` holds that excess (fraction of the limit).
+    """
+
+    def __init__(
+        self,
+        solver: IcrSolver,
+        dt: float = 0.001,
+        max_steer_rate: float | None = None,
+        max_steer_accel: float | None = None,
+        max_drive_speed: float | None = None,
+        max_drive_accel: float | None = None,
+        *,
+        flip_hysteresis: float = 10.0 * DEG,
+        angles=None,
+        search_iterations: int = 12,
+    ):
+        if not isinstance(solver, IcrSolver):
+            raise InputError("SteeringLimiter: solver must be an IcrSolver")
+        self.solver = solver
+        self.n = solver.n
+        self._xy = list(solver._xy)
+        self.dt = finite_scalar(dt, "dt", positive=True)
+        self.max_steer_rate = finite_scalar(
+            LIMITS.steer_rate_rps if max_steer_rate is None else max_steer_rate, "max_steer_rate", positive=True
+        )
+        self.max_steer_accel = finite_scalar(
+            LIMITS.steer_accel_rps2 if max_steer_accel is None else max_steer_accel, "max_steer_accel",
+            positive=True,
+        )
+        self.max_drive_speed = finite_scalar(
+            LIMITS.drive_speed_mps if max_drive_speed is None else max_drive_speed, "max_drive_speed",
+            positive=True,
+        )
+        self.max_drive_accel = finite_scalar(
+            LIMITS.drive_accel_mps2 if max_drive_accel is None else max_drive_accel, "max_drive_accel",
+            positive=True,
+        )
+        self.flip_hysteresis = finite_scalar(flip_hysteresis, "flip_hysteresis", nonnegative=True)
+        if self.flip_hysteresis >= _HALF_PI:
+            raise InputError("flip_hysteresis must be < pi/2")
+        if int(search_iterations) < 1:
+            raise InputError("search_iterations must be >= 1")
+        self.search_iterations = int(search_iterations)
+        self._inv_dt = 1.0 / self.dt
+        self._half_acc_dt = 0.5 * self.max_steer_accel * self.dt
+        self._inv_acc_dt = 1.0 / (self.max_steer_accel * self.dt)
+        self._k_rate = 1.0 / (self.max_steer_rate * self.dt)  # |d beta| * k_rate - 1 = rate excess
+        self._k_acc = 1.0 / (self.max_steer_accel * self.dt * self.dt)
+        self._k_speed = 1.0 / self.max_drive_speed
+        self._k_dacc = 1.0 / (self.max_drive_accel * self.dt)
+        scale = max(1.0, max(math.hypot(x, y) for x, y in self._xy))
+        #: wheel speed (m/s) below which a wheel is treated as stopped (its heading is free)
+        self.zero_speed = 1e-12 * self.max_drive_speed * scale
+        #: ... or below this fraction of the fastest wheel of the same twist (the wheel is at the ICR)
+        self.zero_rel = 1e-11
+        self.reset(angles)
+
+    # ------------------------------------------------------------------ state
+    def reset(self, angles=None) -> None:
+        """Back to rest with the given steer angles (rad, default 0) and zero steer rates."""
+        if angles is None:
+            b = [0.0] * self.n
+        else:
+            arr = np.asarray(angles, dtype=float).reshape(-1)
+            if arr.shape != (self.n,) or not np.all(np.isfinite(arr)):
+                raise InputError(f"angles: expected {self.n} finite values")
+            b = [_wrap(float(a)) for a in arr]
+        self._b = b
+        self._s = [0.0] * self.n
+        self._w = [0.0] * self.n
+        self._xi = (0.0, 0.0, 0.0)
+        self._dxi = (0.0, 0.0, 0.0)
+        self._flip = False
+        self._stopping = False
+        self._goal = [None] * self.n
+        self._target_peak = None
+        self.fallback_ticks = 0
+        self.last_excess = 0.0
+
+    @property
+    def states(self) -> WheelStates:
+        """Current wheel commands (angles rad, signed speeds m/s, steer rates rad/s)."""
+        return WheelStates(np.array(self._b), np.array(self._s), None, np.array(self._w))
+
+    @property
+    def twist(self) -> np.ndarray:
+        """Twist (vx, vy, wz) of the platform origin realised by the current commands."""
+        return np.array(self._xi)
+
+    @property
+    def stopping(self) -> bool:
+        """True while the limiter brakes to a standstill to re-steer (every wheel needed > 90 degrees)."""
+        return self._stopping
+
+    # ------------------------------------------------------------------ evaluation of one candidate twist
+    def _eval(self, vx: float, vy: float, wz: float):
+        """Commands for the twist *direction* (vx, vy, wz) of the origin, scaled for the drive limits.
+
+        Headings depend only on the direction of a twist, speeds scale with its magnitude, so the candidate is
+        realised as ``k (vx, vy, wz)`` with the scale ``k >= 0`` nearest to the target's (the one giving the
+        target's peak wheel speed) that keeps every wheel's drive speed and drive acceleration (an interval
+        intersection).
+
+        Returns ``(g_rate, g_acc, g_env, g_drive, k, d_angles, speeds)``: normalised excesses (<= 0: the limit
+        holds) of the steer rate, of the steer acceleration and of the braking envelope (both in units of
+        ``max_steer_accel dt``) and of the drive limits (> 0 when no scale satisfies every wheel), the scale, the
+        heading steps (rad) and the
+        scaled signed speeds (m/s).
+        """
+        b_old, s_old, w_old, goal = self._b, self._s, self._w, self._goal
+        k_rate, k_acc = self._k_rate, self._k_acc
+        zero = self.zero_speed
+        dt, inv_dt = self.dt, self._inv_dt
+        half, two_a, inv_acc_dt = self._half_acc_dt, 2.0 * self.max_steer_accel, self._inv_acc_dt
+        acc = self.max_drive_accel * dt
+        wmax, amax = self.max_steer_rate, self.max_steer_accel
+        vmax = self.max_drive_speed
+        g_rate = g_soft = g_env = -_INF
+        k_lo, k_hi = 0.0, _INF
+        nb = []
+        ns = []
+        us = [(vx - wz * y, vy + wz * x) for x, y in self._xy]
+        zero = max(self.zero_speed, self.zero_rel * max(abs(ux) + abs(uy) for ux, uy in us))
+        for i, (ux, uy) in enumerate(us):
+            r = math.hypot(ux, uy)
+            b0 = b_old[i]
+            if r <= zero:
+                # a wheel at the ICR has a free heading: steer it towards the heading it will need (either
+                # branch), or brake its steer rate, with the time-optimal limited profile
+                g = goal[i]
+                if g is None:
+                    e = None
+                else:
+                    e = math.fmod(g - b0, _PI)
+                    if e > _HALF_PI:
+                        e -= _PI
+                    elif e < -_HALF_PI:
+                        e += _PI
+                d = _profile(e, w_old[i], dt, wmax, amax) * dt
+                sig = 0.0 if r == 0.0 else ux * math.cos(b0 + d) + uy * math.sin(b0 + d)
+            else:
+                d = math.atan2(uy, ux) - b0
+                if d > _PI:
+                    d -= _TWO_PI
+                elif d <= -_PI:
+                    d += _TWO_PI
+                if d > _HALF_PI:
+                    d -= _PI
+                    sig = -r
+                elif d < -_HALF_PI:
+                    d += _PI
+                    sig = -r
+                else:
+                    sig = r
+            e = abs(d) * k_rate - 1.0
+            if e > g_rate:
+                g_rate = e
+            e = abs(d - w_old[i] * dt) * k_acc - 1.0
+            if e > g_soft:
+                g_soft = e
+            g = goal[i]
+            if g is not None and d != 0.0:
+                # braking envelope: after this step the wheel must still be able to stop on its goal heading
+                rem = math.fmod(g - (b0 + d), _PI)
+                if rem > _HALF_PI:
+                    rem -= _PI
+                elif rem < -_HALF_PI:
+                    rem += _PI
+                if rem * d >= 0.0:
+                    cap = half + math.sqrt(half * half + two_a * abs(rem))
+                    e = (abs(d) * inv_dt - cap) * inv_acc_dt
+                    if e > g_env:
+                        g_env = e
+            # scales keeping |k sig - s_old| <= acc and |k sig| <= vmax
+            so = s_old[i]
+            if sig > 0.0:
+                lo, hi = (so - acc) / sig, min((so + acc) / sig, vmax / sig)
+            elif sig < 0.0:
+                lo, hi = (so + acc) / sig, min((so - acc) / sig, -vmax / sig)
+            else:
+                lo, hi = (0.0, _INF) if abs(so) <= acc else (_INF, -_INF)
+            if lo > k_lo:
+                k_lo = lo
+            if hi < k_hi:
+                k_hi = hi
+            nb.append(d)
+            ns.append(sig)
+        want = 1.0
+        if self._target_peak is not None:
+            peak = max(abs(v) for v in ns)
+            want = self._target_peak / peak if peak > 0.0 else 1.0
+        if k_lo <= k_hi:
+            k = want if k_lo <= want <= k_hi else (k_lo if k_lo > want else k_hi)
+            g_drive = -1.0
+        else:
+            k = 0.5 * (k_lo + k_hi) if k_hi > -_INF and k_lo < _INF else 0.0
+            k = max(k, 0.0)
+            peak = max(abs(v) for v in ns)
+            g_drive = (k_lo - k_hi) * peak / (2.0 * acc) if peak > 0.0 else 1.0
+            g_drive = min(max(g_drive, 1e-12), 1e12)
+        if k != 1.0:
+            ns = [k * v for v in ns]
+        return g_rate, g_soft, g_env, g_drive, k, nb, ns
+
+    def _hold(self):
+        """The hold candidate: the current twist with the current commands unchanged (headings and speeds), so
+        steer rate, drive speed and drive acceleration hold trivially; only stopping the steer rates can exceed
+        the steer acceleration. Same return layout as :meth:`_eval`."""
+        ga = max(abs(w) for w in self._w) * self.dt * self.dt * self._k_acc - 1.0
+        return -1.0, ga, -_INF, -1.0, 1.0, [0.0] * self.n, list(self._s)
+
+    def _search(self, p, t, budget, p_eval=None):
+        """Largest s in [0, 1] such that the direction p + s (t - p) keeps the steer rate and the drive limits and
+        steer-acceleration / envelope excesses within ``budget`` (given that p does): false position on the
+        excess, then the best feasible iterate. Returns the realised twist (scaled), heading steps and speeds."""
+        b_acc, b_env = budget
+
+        def score(c):
+            gr, ga, ge, gd, k, nb, ns = self._eval(c[0], c[1], c[2])
+            return max(gr, gd, ga - b_acc, ge - b_env), k, nb, ns
+
+        g_t, k, nb, ns = score(t)
+        if g_t <= 0.0:
+            return (k * t[0], k * t[1], k * t[2]), nb, ns
+        if p_eval is None:
+            g_p, k, best_b, best_s = score(p)
+        else:
+            gr, ga, ge, gd, k, best_b, best_s = p_eval
+            g_p = max(gr, gd, ga - b_acc, ge - b_env)
+        best = (k * p[0], k * p[1], k * p[2])
+        lo, hi, g_lo, g_hi = 0.0, 1.0, g_p, g_t
+        dx, dy, dw = t[0] - p[0], t[1] - p[1], t[2] - p[2]
+        side = 0
+        for _ in range(self.search_iterations):
+            if hi - lo < 1e-6:
+                break
+            # Illinois false position, kept away from the bracket ends
+            s = lo + (hi - lo) * (g_lo / (g_lo - g_hi)) if g_hi > g_lo else 0.5 * (lo + hi)
+            s = min(max(s, lo + 0.02 * (hi - lo)), hi - 0.02 * (hi - lo))
+            c = (p[0] + s * dx, p[1] + s * dy, p[2] + s * dw)
+            g, k, cb, cs = score(c)
+            if g <= 0.0:
+                lo, g_lo, best, best_b, best_s = s, g, (k * c[0], k * c[1], k * c[2]), cb, cs
+                if side == -1:
+                    g_hi *= 0.5
+                side = -1
+            else:
+                hi, g_hi = s, g
+                if side == 1:
+                    g_lo *= 0.5
+                side = 1
+        return best, best_b, best_s
+
+    def _continuation(self):
+        """Base direction for this tick: the previous twist step continued, ``xi + lambda dxi``, with the scale
+        lambda that keeps every wheel's steer acceleration (and, where it can, its braking envelope).
+
+        Each wheel allows the heading step ``[w dt - a dt^2, w dt + a dt^2]``; with the step of wheel i modelled as
+        ``lambda * slope_i`` this is an interval of lambda, intersected over the wheels. The slopes are refined
+        by secant steps on the exact headings (a few iterations) and the result is checked exactly."""
+        xi, dxi = self._xi, self._dxi
+        if dxi == (0.0, 0.0, 0.0):
+            return xi
+        dt = self.dt
+        tol = self.max_steer_accel * dt * dt
+        half, two_a = self._half_acc_dt, 2.0 * self.max_steer_accel
+        rate_dt = self.max_steer_rate * dt
+        bands = []
+        for i in range(self.n):
+            want = self._w[i] * dt
+            x_lo, x_hi = want - tol, want + tol  # heading steps allowed this tick
+            g = self._goal[i]
+            if g is not None:
+                rem = math.fmod(g - self._b[i], _PI)
+                if rem > _HALF_PI:
+                    rem -= _PI
+                elif rem < -_HALF_PI:
+                    rem += _PI
+                # braking envelope, evaluated at the remaining angle after the nominal step; it yields to the
+                # acceleration band (decelerate at the limit when it is too late)
+                cap = (half + math.sqrt(half * half + two_a * max(abs(rem) - abs(want), 0.0))) * dt
+                if rem > 0.0:
+                    x_hi = max(min(x_hi, cap), x_lo)
+                elif rem < 0.0:
+                    x_lo = min(max(x_lo, -cap), x_hi)
+            bands.append((max(x_lo, -rate_dt), min(x_hi, rate_dt)))
+        lam = 1.0
+        best, best_key = xi, None
+        for _ in range(4):
+            c = (xi[0] + lam * dxi[0], xi[1] + lam * dxi[1], xi[2] + lam * dxi[2])
+            gr, ga, ge, gd, _, nb, _ = self._eval(*c)
+            key = (max(gr, gd) > 0.0, max(ga, 0.0), max(ge, 0.0))
+            if best_key is None or key < best_key:
+                best, best_key = c, key
+            if key == (False, 0.0, 0.0) or lam == 0.0:
+                break
+            lo, hi = -_INF, _INF
+            for i, d in enumerate(nb):
+                if abs(d) < 1e-15:
+                    continue
+                slope = d / lam
+                x_lo, x_hi = bands[i]
+                a, b = x_lo / slope, x_hi / slope
+                if a > b:
+                    a, b = b, a
+                if a > lo:
+                    lo = a
+                if b < hi:
+                    hi = b
+            if lo <= hi:
+                m, w = 0.5 * (lo + hi), 0.45 * (hi - lo)
+                new = min(max(1.0, m - w), m + w)
+            elif lo < _INF and hi > -_INF:
+                new = 0.5 * (lo + hi)
+            else:
+                break
+            new = min(max(new, 0.0), 2.0)
+            if new == lam:
+                break
+            lam = new
+        return best
+
+    # ------------------------------------------------------------------ tick
+    def step(self, twist, about=None):
+        """One tick towards the desired twist.
+
+        Args:
+            twist: desired ``(vx, vy, wz)`` (m/s, m/s, rad/s) of the point ``about`` (platform frame).
+            about: (2,) point whose velocity is ``(vx, vy)``, m (default the origin).
+
+        Returns:
+            ``(states, achieved)``: :class:`WheelStates` for this tick (``angles`` rad in (-pi, pi], signed
+            ``speeds`` m/s, ``steer_rates`` rad/s) and the twist ``(vx, vy, wz)`` of the same point ``about``
+            that these commands realise exactly.
+        """
+        try:
+            vx, vy, wz = (float(v) for v in twist)
+            if about is None:
+                cx = cy = 0.0
+            else:
+                cx, cy = (float(v) for v in about)
+        except (TypeError, ValueError):
+            raise InputError(f"twist/about: expected (vx, vy, wz) and (cx, cy), got {twist!r}, {about!r}") from None
+        if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(wz) and math.isfinite(cx)
+                and math.isfinite(cy)):
+            raise InputError("twist/about: contains NaN or infinite values")
+        vx += wz * cy
+        vy -= wz * cx
+        # desaturate the target: one scale for all wheels keeps the ICR
+        ud = []
+        peak = 0.0
+        for x, y in self._xy:
+            ux, uy = vx - wz * y, vy + wz * x
+            ud.append((ux, uy))
+            peak = max(peak, math.hypot(ux, uy))
+        if peak > self.max_drive_speed:
+            k = self.max_drive_speed / peak
+            vx, vy, wz = vx * k, vy * k, wz * k
+            ud = [(a * k, b * k) for a, b in ud]
+        target = (vx, vy, wz)
+        xi = self._xi
+        if xi[0] == 0.0 and xi[1] == 0.0 and xi[2] == 0.0:
+            new = self._rest_step(target, ud)
+        else:
+            new = self._moving_step(target, ud)
+        nx, ny, nw = new
+        states = WheelStates(np.array(self._b), np.array(self._s), None, np.array(self._w))
+        return states, np.array((nx - nw * cy, ny + nw * cx, nw))
+
+    def _commit(self, xi, nb, ns):
+        inv_dt, dt, k_acc = self._inv_dt, self.dt, self._k_acc
+        b = self._b
+        w = self._w
+        excess = -_INF
+        for i in range(self.n):
+            d = nb[i]
+            e = abs(d - w[i] * dt) * k_acc - 1.0
+            if e > excess:
+                excess = e
+            w[i] = d * inv_dt
+            b[i] = _wrap(b[i] + d)
+        if excess > 1e-9:
+            self.fallback_ticks += 1
+            self.last_excess = excess
+        self._s = list(ns)
+        old = self._xi
+        self._dxi = (xi[0] - old[0], xi[1] - old[1], xi[2] - old[2])
+        self._xi = xi
+
+    def _moving_step(self, target, ud):
+        zero = self.zero_speed
+        # stop-to-re-steer: every moving wheel would have to turn its velocity by more than 90 degrees
+        h = self.flip_hysteresis
+        need = []
+        for i in range(self.n):
+            s = self._s[i]
+            ux, uy = ud[i]
+            if abs(s) <= zero or math.hypot(ux, uy) <= zero:
+                continue
+            b = self._b[i]
+            dirx, diry = (math.cos(b), math.sin(b)) if s > 0.0 else (-math.cos(b), -math.sin(b))
+            need.append(abs(math.atan2(dirx * uy - diry * ux, dirx * ux + diry * uy)))
+        if not need:
+            self._stopping = False if target != (0.0, 0.0, 0.0) else self._stopping
+        elif self._stopping:
+            if min(need) < _HALF_PI - h:
+                self._stopping = False
+        elif min(need) > _HALF_PI + h:
+            self._stopping = True
+        t = (0.0, 0.0, 0.0) if self._stopping else target
+        self._target_peak = 0.0 if self._stopping else max(math.hypot(ux, uy) for ux, uy in ud)
+        self._goal = [None] * self.n if self._stopping else [
+            math.atan2(uy, ux) if math.hypot(ux, uy) > zero else None for ux, uy in ud
+        ]
+        base = self._continuation()
+        ev = self._eval(*base)
+        if max(ev[0], ev[3]) > 0.0:
+            base, ev = self._xi, self._hold()
+        budget = (max(ev[1], 0.0), max(ev[2], 0.0))
+        # when no continuation keeps the steer acceleration (budget > 0) this is the least excess found, and the
+        # search then makes as much progress as that excess allows; _commit counts it in fallback_ticks
+        new, nb, ns = self._search(base, t, budget, ev)
+        self._commit(new, nb, ns)
+        if new == (0.0, 0.0, 0.0):
+            self._stopping = False
+        return new
+
+    def _rest_step(self, target, ud):
+        """At standstill every heading is free (all speeds 0 = zero twist): steer each wheel independently to its
+        target heading with a rate/acceleration-limited profile, then drive off along the target twist."""
+        zero = self.zero_speed
+        n = self.n
+        b, w = self._b, self._w
+        moving_target = target != (0.0, 0.0, 0.0)
+        goals = [None] * n
+        if moving_target:
+            raw = [math.atan2(uy, ux) if math.hypot(ux, uy) > zero else None for ux, uy in ud]
+            # coordinated flip: one branch (as computed, or all + pi) for every wheel, with hysteresis
+            cost = [0.0, 0.0]
+            for i, a in enumerate(raw):
+                if a is None:
+                    continue
+                cost[0] = max(cost[0], abs(_wrap(a - b[i])))
+                cost[1] = max(cost[1], abs(_wrap(a + _PI - b[i])))
+            cur = 1 if self._flip else 0
+            if cost[1 - cur] < cost[cur] - self.flip_hysteresis:
+                cur = 1 - cur
+            self._flip = bool(cur)
+            goals = [None if a is None else _wrap(a + cur * _PI) for a in raw]
+        acc_dt = self.max_steer_accel * self.dt
+        acc_dt2 = acc_dt * self.dt
+        rate_dt = self.max_steer_rate * self.dt
+        if moving_target:
+            # drive off when one tick can put every wheel on its goal within the steer limits: the first twist
+            # is the target scaled to the largest drive-limited step (the headings do not change along it)
+            aligned = True
+            for i in range(n):
+                if goals[i] is None:
+                    if abs(w[i]) > acc_dt:
+                        aligned = False
+                    continue
+                e = _wrap(goals[i] - b[i])
+                if abs(e) > rate_dt or abs(e - w[i] * self.dt) > acc_dt2:
+                    aligned = False
+            if aligned:
+                self._goal = goals
+                self._dxi = (0.0, 0.0, 0.0)
+                return self._moving_step(target, ud)
+        # per-wheel steering profile (speeds stay 0, so the platform twist stays exactly 0)
+        dt = self.dt
+        wmax, amax = self.max_steer_rate, self.max_steer_accel
+        for i in range(n):
+            e = None if goals[i] is None else _wrap(goals[i] - b[i])
+            w1 = _profile(e, w[i], dt, wmax, amax)
+            w[i] = w1
+            b[i] = goals[i] if (e is not None and w1 == e / dt) else _wrap(b[i] + w1 * dt)
+        self._s = [0.0] * n
+        self._dxi = (0.0, 0.0, 0.0)
+        return self._xi

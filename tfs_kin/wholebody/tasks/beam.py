@@ -1,0 +1,60 @@
+"""Beam task: the x-ray beam passes through the moving joint target (source and detector both centred on it).
+
+The detector image plane is spanned by the platform's x axis ``e1 = (cos yaw, sin yaw, 0)`` and the vertical
+``e3``; the beam runs along the base y axis, so the along-beam offset is free. For each frame
+f in {xray_source, xray_detector} with origin ``p_f`` and linear Jacobian ``J_f`` (LOCAL_WORLD_ALIGNED, columns of
+the decision variables), and the joint target ``p_t`` moving at ``v_t``:
+
+    r_f = E (p_f - p_t),   E = [e1^T; e3^T]            (image-plane offset, m)
+    E J_f u  =  E v_t  -  k r_f                         (k = gain, 1/s; alpha = k dt <= 1 per tick)
+
+i.e. the frame aims at the predicted target ``p_t + v_t dt`` and removes the fraction alpha of the present
+offset each tick: r(t + dt) = (1 - alpha) r(t) for a target moving at constant velocity (no lag).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...errors import InputError
+
+
+class BeamTask:
+    """Keep the beam on the joint target. ``weight`` (dimensionless, per frame), ``gain`` (1/s)."""
+
+    #: True when the rows A do not depend on the state (the tracker writes them once)
+    constant_rows = False
+    n_rows = 4
+
+    def __init__(self, weight: float = 1.0, gain: float = 50.0):
+        if not (math.isfinite(weight) and weight > 0.0 and math.isfinite(gain) and gain > 0.0):
+            raise InputError(f"BeamTask: weight and gain must be finite and > 0, got {weight}, {gain}")
+        self.weight = float(weight)
+        self.gain = float(gain)
+        self._e = np.zeros((2, 3))
+
+    def fill(self, ctx, a_out: np.ndarray, b_out: np.ndarray) -> None:
+        """Write the 4 weighted rows (source x, z; detector x, z) into ``a_out`` (4, 7) and ``b_out`` (4,)."""
+        c, s, sw = ctx.cos, ctx.sin, math.sqrt(self.weight)
+        e = self._e
+        e[0, 0], e[0, 1] = sw * c, sw * s
+        e[1, 2] = sw
+        np.dot(e, ctx.J_source, out=a_out[0:2])
+        np.dot(e, ctx.J_detector, out=a_out[2:4])
+        alpha = min(self.gain * ctx.dt, 1.0) / ctx.dt
+        tx, ty, tz = ctx.target
+        vtx, vty, vtz = ctx.target_velocity
+        ff_x = c * vtx + s * vty
+        ps, pd = ctx.p_source, ctx.p_detector
+        b_out[0] = sw * (ff_x - alpha * (c * (ps[0] - tx) + s * (ps[1] - ty)))
+        b_out[1] = sw * (vtz - alpha * (ps[2] - tz))
+        b_out[2] = sw * (ff_x - alpha * (c * (pd[0] - tx) + s * (pd[1] - ty)))
+        b_out[3] = sw * (vtz - alpha * (pd[2] - tz))
+
+    @staticmethod
+    def image_error(ctx) -> tuple[float, float]:
+        """Offset (m) of the joint target from the detector centre in the image plane: (along e1, along e3)."""
+        p, t = ctx.p_detector, ctx.target
+        return (float(ctx.cos * (t[0] - p[0]) + ctx.sin * (t[1] - p[1])), float(t[2] - p[2]))

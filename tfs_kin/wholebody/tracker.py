@@ -1,0 +1,475 @@
+"""WholeBodyTracker: one QP per control tick that moves the platform and the four axes together.
+
+See docs/wholebody.md for the QP written out in full. In short, each tick solves
+
+    minimise    sum_tasks || sqrt(w) (A u - b) ||^2          (beam, platform, posture, smoothness)
+    subject to  A_eq u = b_eq                                 (alignment RX = LX, RZ = LZ)
+                lo(q, u_prev) <= u <= hi(q, u_prev)           (axis travel with braking, speeds, accelerations)
+                G t <= h(u_prev)                              (platform speed, MIWD drive speed/acceleration)
+
+over ``u = [vx, vy, wz, v_rx, v_lx, v_rz, v_lz]``, then passes the platform twist t through the wheels'
+``SteeringLimiter`` (re-solving the axes when the wheels cannot realise the twist yet).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InputError
+from ..params import GEOMETRY, LIMITS, WHEEL, AxisLimits
+from ..validation import finite_scalar
+from .constraints import Alignment, AxisBoxLimits, PlatformLimits, Steering
+from .constraints.steering import wheel_joint_velocities
+from .context import TickContext
+from .layout import NU, NZ, Layout
+from .solvers import DaqpBackend, make_backend
+from .tasks import BeamTask, PlatformTask, PostureTask, SmoothnessTask
+
+#: fallback modes, in order of severity
+MODES = ("ok", "relaxed", "braking")
+
+
+@dataclass(frozen=True)
+class TrackerStatus:
+    """What the last :meth:`WholeBodyTracker.step` did.
+
+    ``mode``: "ok" (QP solved as posed), "relaxed" (the alignment drift correction was limited to what the
+    axis limits allow, or the first solver failed and DAQP solved it), "braking" (hard constraints conflicted
+    or no solver succeeded: every channel decelerates at its limit, alignment kept). ``steering_limited``: the
+    wheels could not realise the requested twist this tick (the axes were re-solved). ``target_reachable``:
+    the joint target lies inside the axes' image-plane workspace at the present platform pose.
+    ``image_error_m``: (x, z) offset of the target from the detector centre before the tick (m).
+    ``platform_error``: (standoff m, lateral m, heading rad) before the tick. ``message``: reason of a fallback.
+    """
+
+    mode: str
+    steering_limited: bool
+    target_reachable: bool
+    image_error_m: tuple[float, float]
+    platform_error: tuple[float, float, float]
+    message: str
+
+
+def _channel_terms(channel) -> dict:
+    """saturation_accel_mps2 = C u_sat / m and damping_per_s = b / m of a channel model (none: unused)."""
+    if channel is None:
+        return {}
+    try:
+        mass = float(channel.mass_kg)
+        usat = min(abs(float(channel.saturation_v[0])), abs(float(channel.saturation_v[1])))
+        c = float(channel.force_per_volt_n) / mass
+        b = float(channel.damping_n_s_per_m) / mass
+    except (AttributeError, TypeError, ValueError, IndexError, ZeroDivisionError) as exc:
+        raise InputError(f"drive_channel: not a channel model ({exc})") from None
+    return {"saturation_accel_mps2": c * usat, "damping_per_s": b}
+
+
+class WholeBodyTracker:
+    """Whole-body differential-IK QP for the TFS (SPEC sections 6 and 11).
+
+    Parameters
+    ----------
+    tfs : tfs_kin.robots.Robot
+        TFS model from :func:`tfs_kin.load_tfs`.
+    dt : float
+        Control period, s (1 kHz default).
+    solver : str
+        ``"daqp"`` (default: measured fastest, exact active set), ``"kkt"``, ``"osqp"`` (persistent instance)
+        or ``"qpsolvers:<name>"``; see :mod:`tfs_kin.wholebody.solvers`.
+    beam, platform, posture, smoothness : task objects or None
+        Override the default tasks (see :mod:`tfs_kin.wholebody.tasks`).
+    limits : tfs_kin.params.AxisLimits
+        Speed/acceleration figures (defaults: ``params.LIMITS``). Axis travel is the model's joint range shrunk
+        by ``limits.soft_limit_margin_m`` at each end.
+    travel_m : dict or None
+        Optional per-axis travel override ``{"rx": (lo, hi), ...}`` (m); InputError when limits conflict.
+    steering : bool or "auto"
+        Pass the platform twist through ``tfs_kin.wheels.SteeringLimiter`` (True: required; "auto": when the
+        wheels module is importable; False: platform-only kinematics, wheel joints get zero velocity).
+    standoff_m : float
+        Chest standoff from the laser along the laser line when on station (m).
+    drive_channel : object or None
+        A platform channel model ``m x'' + b x' = C u`` (attributes ``mass_kg``, ``force_per_volt_n``,
+        ``damping_n_s_per_m``, ``saturation_v`` = (lo, hi) V, as ``tfs_kin.dynamics.channel_parameters()``
+        returns) whose saturation bounds the platform acceleration, ``|a + b v| <= C u_sat``. None (default):
+        the MIWD drive speed/acceleration limits alone (see docs: the seed's identified platform fit is a
+        closed-loop model whose top speed C u_sat / b = 0.57 m/s is below the planning speed).
+    """
+
+    def __init__(
+        self,
+        tfs,
+        dt: float = 0.001,
+        solver: str = "daqp",
+        *,
+        beam: BeamTask | None = None,
+        platform: PlatformTask | None = None,
+        posture: PostureTask | None = None,
+        smoothness: SmoothnessTask | None = None,
+        limits: AxisLimits = LIMITS,
+        travel_m: dict | None = None,
+        steering: bool | str = "auto",
+        standoff_m: float = GEOMETRY.nominal_standoff_m,
+        drive_channel=None,
+    ):
+        self.dt = finite_scalar(dt, "dt", positive=True)
+        self.robot = tfs
+        self.model = tfs.model
+        self.data = self.model.createData()
+        self.layout = lay = Layout.from_robot(tfs)
+        self._fid_src = tfs.frame_id("xray_source")
+        self._fid_det = tfs.frame_id("xray_detector")
+        self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+        # --- geometry at the home configuration (base at the world origin) -------------------------------
+        q0 = tfs.neutral()
+        pin.framesForwardKinematics(self.model, self.data, q0)
+        laser = self.data.oMf[tfs.frame_id("laser")]
+        standoff_m = finite_scalar(standoff_m, "standoff_m", positive=True)
+        offset = laser.translation[:2] + standoff_m * laser.rotation[:2, 0]
+        det = self.data.oMf[self._fid_det].translation
+        self._det_offset = np.array([det[0] - q0[lay.axis_q[1]], det[2] - q0[lay.axis_q[3]]])
+
+        # --- limits -----------------------------------------------------------------------------------
+        lo = self.model.lowerPositionLimit[lay.axis_q].astype(float)
+        hi = self.model.upperPositionLimit[lay.axis_q].astype(float)
+        self.hard_travel_m = (lo.copy(), hi.copy())
+        lo = lo + limits.soft_limit_margin_m
+        hi = hi - limits.soft_limit_margin_m
+        if travel_m:
+            names = ("rx", "lx", "rz", "lz")
+            for key, (a, b) in travel_m.items():
+                if key not in names:
+                    raise InputError(f"travel_m: unknown axis {key!r}; axes: {', '.join(names)}")
+                i = names.index(key)
+                lo[i] = finite_scalar(a, f"travel_m[{key}] lower")
+                hi[i] = finite_scalar(b, f"travel_m[{key}] upper")
+        vmax = self.model.velocityLimit[lay.axis_v].astype(float)
+        speed = np.minimum(vmax, [limits.horizontal_speed_mps] * 2 + [limits.vertical_speed_mps] * 2)
+        accel = np.array([limits.horizontal_accel_mps2] * 2 + [limits.vertical_accel_mps2] * 2)
+        self.axis_limits = AxisBoxLimits(lo, hi, speed, accel)
+        self.platform_limits = PlatformLimits(
+            wheel_xy=tfs.miwd_positions(),
+            speed_mps=limits.platform_speed_mps,
+            yaw_rate_rps=limits.platform_yaw_rate_rps,
+            accel_mps2=limits.platform_accel_mps2,
+            yaw_accel_rps2=limits.platform_yaw_accel_rps2,
+            drive_speed_mps=limits.drive_speed_mps,
+            drive_accel_mps2=limits.drive_accel_mps2,
+            **_channel_terms(drive_channel),
+        )
+        self.limits = limits
+        self.alignment = Alignment(self.dt)
+
+        # --- tasks --------------------------------------------------------------------------------------
+        mid = 0.5 * (self.axis_limits.lower_m + self.axis_limits.upper_m)
+        self.beam = beam if beam is not None else BeamTask()
+        self.platform = platform if platform is not None else PlatformTask(offset)
+        self.posture = posture if posture is not None else PostureTask(mid)
+        self.smoothness = smoothness if smoothness is not None else SmoothnessTask()
+        self._tasks = (self.beam, self.platform, self.posture, self.smoothness)
+        n_rows = sum(t.n_rows for t in self._tasks)
+        self._A = np.zeros((n_rows, NU))
+        self._b = np.zeros(n_rows)
+        self._slices = []
+        r = 0
+        for t in self._tasks:
+            self._slices.append((t, slice(r, r + t.n_rows)))
+            r += t.n_rows
+
+        # --- constraints and solver ---------------------------------------------------------------------
+        self._N = Alignment.N
+        g_plat = self.platform_limits.rows()
+        self._G = np.zeros((g_plat.shape[0], NZ))
+        self._G[:, :3] = g_plat
+        self._h = np.zeros(g_plat.shape[0])
+        self._zlo = np.empty(NZ)
+        self._zhi = np.empty(NZ)
+        self.solver_name = solver
+        self.backend = make_backend(solver, NZ, self._G)
+        self._rescue = self.backend if isinstance(self.backend, DaqpBackend) else DaqpBackend(NZ, self._G)
+        self._axis_solver = DaqpBackend(2, np.zeros((0, 2)))
+        self._reg = 1e-12 * np.eye(NZ)
+        self._h = np.zeros(g_plat.shape[0])
+
+        if steering not in (True, False, "auto"):
+            raise InputError(f"steering must be True, False or 'auto', got {steering!r}")
+        self.steering = Steering(tfs, self.dt, limits, required=steering is True) if steering else None
+        if self.steering is not None and not self.steering.available:
+            self.steering = None
+
+        self._ctx = TickContext(self.dt)
+        self._cols = lay.u_cols
+        self._axis_q = [int(i) for i in lay.axis_q]
+        self._steer_q = [int(i) for i in lay.steer_q]
+        self._steer_v = [int(i) for i in lay.steer_v]
+        self._drive_v = [int(i) for i in lay.drive_v]
+        # cached Hessian (the task rows of this robot are constant; recomputed whenever they change)
+        self._fills = [(t.fill, self._A[sl], self._b[sl]) for t, sl in self._slices]
+        var = [np.arange(sl.start, sl.stop) for t, sl in self._slices if not t.constant_rows]
+        self._var_rows = np.concatenate(var) if var else np.zeros(0, dtype=int)
+        self._var_bytes = b""
+        self._AN = None
+        self._ANt_neg = None
+        self._H = None
+        self._Hinv = None
+        self._q_shape = (lay.nq,)
+        # general rows G t <= h: h = h0 + S (G p), S selecting the acceleration rows
+        n_w = len(self.platform_limits.wheel_xy)
+        self._G3 = np.ascontiguousarray(g_plat)
+        self._h0 = self.platform_limits.rhs(np.zeros(3), g_plat, self.dt)
+        self._acc_mask = np.zeros(g_plat.shape[0])
+        self._acc_mask[8 + 8 * n_w :] = 1.0
+        self._radius = float(WHEEL.radius_m)
+        self.last_wheels = None
+        self.last_twist = np.zeros(3)
+        self._status_raw = ("ok", False, True, (0.0, 0.0), (0.0, 0.0, 0.0), "")
+        self.counts = dict.fromkeys(MODES, 0)
+        self.counts["steering_limited"] = 0
+        self.counts["unreachable"] = 0
+
+    # ------------------------------------------------------------------------------------------------------
+    def reset(self, velocity=None, q=None) -> None:
+        """Forget the previous command. ``velocity``: the present motion, either the decision u (7,) or a model
+        velocity (nv,) (platform twist in the base frame + axis rates); default at rest. ``q``: when given, the
+        wheel limiter restarts at rest with the steer angles of this configuration."""
+        u = np.zeros(NU)
+        if velocity is not None:
+            vel = np.asarray(velocity, dtype=float)
+            if vel.shape == (self.layout.nv,):
+                u = vel[self.layout.u_cols]
+            elif vel.shape == (NU,):
+                u = vel.copy()
+            else:
+                raise InputError(f"reset: velocity must have shape ({NU},) or ({self.layout.nv},), got {vel.shape}")
+            if not np.all(np.isfinite(u)):
+                raise InputError("reset: velocity contains NaN or inf")
+        self._ctx.u_prev = [float(x) for x in u]
+        self.last_twist = u[:3].copy()
+        if q is not None and self.steering is not None:
+            qa = self.robot.check_q(q)
+            sq = self.layout.steer_q
+            self.steering.limiter.reset(np.arctan2(qa[sq + 1], qa[sq]))
+
+    def nominal_torso(self, q) -> tuple[float, float, float]:
+        """Torso pose (x, y, yaw) in the world that configuration ``q`` is on station for (m, m, rad).
+
+        The torso point lies ``standoff_m`` along the laser line from the laser origin; its yaw is the platform's.
+        """
+        q = self.robot.check_q(q)
+        r = self.layout.root_q
+        return self.platform.torso_for(float(q[r]), float(q[r + 1]), math.atan2(q[r + 3], q[r + 2]))
+
+    @property
+    def status(self) -> TrackerStatus:
+        """:class:`TrackerStatus` of the last step."""
+        raw = self._status_raw
+        perr = raw[4] if raw[4] is not None else self.platform.errors(self._ctx)
+        return TrackerStatus(raw[0], raw[1], raw[2], raw[3], perr, raw[5])
+
+    def report(self) -> dict:
+        """Counts of ticks per mode ("ok", "relaxed", "braking") and of steering-limited / unreachable ticks."""
+        return dict(self.counts)
+
+    # ------------------------------------------------------------------------------------------------------
+    @staticmethod
+    def _triple(value, name: str) -> tuple[float, float, float]:
+        try:
+            a, b, c = value
+            return (float(a), float(b), float(c))
+        except (TypeError, ValueError):
+            raise InputError(f"WholeBodyTracker.step: {name} must be 3 numbers, got {value!r}") from None
+
+    def _update_hessian(self) -> None:
+        """H = (A N)^T (A N) + eps I and its inverse, recomputed only when the task rows change."""
+        A = self._A
+        self._var_bytes = A[self._var_rows].tobytes()
+        self._AN = A @ self._N
+        self._ANt_neg = np.ascontiguousarray(-self._AN.T)
+        self._H = np.ascontiguousarray(self._AN.T @ self._AN + self._reg)
+        self._Hinv = np.linalg.inv(self._H)
+        # from now on constant-row tasks only refresh b
+        self._fills = [
+            (t.fill, None if t.constant_rows else self._A[sl], self._b[sl]) for t, sl in self._slices
+        ]
+
+    def step(self, q, joint_target, torso, joint_velocity=None, torso_velocity=None) -> np.ndarray:
+        """One control tick: the velocity (nv,) to apply for ``dt`` (``pin.integrate(model, q, v * dt)``).
+
+        ``joint_target`` (x, y, z) m and ``torso`` (x, y, yaw) m, rad are world-frame targets at the present
+        time; ``joint_velocity`` (m/s) and ``torso_velocity`` (m/s, m/s, rad/s) are their world-frame rates, used
+        as feed-forward (None: 0). The returned v holds the platform twist in the base frame (the planar joint's
+        convention), the axis rates, and the steer/drive rates of the wheel commands in :attr:`last_wheels`.
+        Alignment equalities and every limit hold; see :attr:`status` for fallbacks. InputError on bad input.
+        """
+        lay, ctx, dt = self.layout, self._ctx, self.dt
+        # --- inputs -------------------------------------------------------------------------------------
+        q = np.asarray(q, dtype=float)
+        if q.shape != self._q_shape:
+            raise InputError(f"WholeBodyTracker.step: q must have shape ({lay.nq},), got {q.shape}")
+        try:
+            tx, ty, tz = joint_target
+            px, py, pyaw = torso
+            tgt = (float(tx), float(ty), float(tz))
+            tor = (float(px), float(py), float(pyaw))
+            if joint_velocity is None:
+                tv = (0.0, 0.0, 0.0)
+            else:
+                tvx, tvy, tvz = joint_velocity
+                tv = (float(tvx), float(tvy), float(tvz))
+            if torso_velocity is None:
+                wv = (0.0, 0.0, 0.0)
+            else:
+                wvx, wvy, wvz = torso_velocity
+                wv = (float(wvx), float(wvy), float(wvz))
+        except (TypeError, ValueError):
+            raise InputError(
+                "WholeBodyTracker.step: joint_target, torso, joint_velocity and torso_velocity must be 3 numbers "
+                f"each, got {joint_target!r}, {torso!r}, {joint_velocity!r}, {torso_velocity!r}"
+            ) from None
+        if not math.isfinite(sum(tgt) + sum(tor) + sum(tv) + sum(wv) + q.sum()):
+            named = zip(("joint_target", "torso", "joint_velocity", "torso_velocity"), (tgt, tor, tv, wv))
+            bad = [n for n, val in named if not all(map(math.isfinite, val))]
+            raise InputError(f"WholeBodyTracker.step: NaN or infinite values in {', '.join(bad) or 'q'}")
+        r = lay.root_q
+        c, s = float(q[r + 2]), float(q[r + 3])
+        if abs(c * c + s * s - 1.0) > 1e-6:
+            raise InputError(f"WholeBodyTracker.step: planar joint (cos, sin) not unit length ({c}, {s})")
+
+        # --- kinematics ---------------------------------------------------------------------------------
+        model, data, cols = self.model, self.data, self._cols
+        pin.computeJointJacobians(model, data, q)
+        ctx.q = q
+        ctx.cos, ctx.sin, ctx.yaw = c, s, math.atan2(s, c)
+        ctx.base_xy = (float(q[r]), float(q[r + 1]))
+        qa = q[self._axis_q].tolist()
+        ctx.q_axes = qa
+        ctx.p_source = pin.updateFramePlacement(model, data, self._fid_src).translation
+        ctx.p_detector = pin.updateFramePlacement(model, data, self._fid_det).translation
+        ctx.J_source = pin.getFrameJacobian(model, data, self._fid_src, self._lwa)[:3, cols]
+        ctx.J_detector = pin.getFrameJacobian(model, data, self._fid_det, self._lwa)[:3, cols]
+        ctx.target, ctx.torso, ctx.target_velocity, ctx.torso_velocity = tgt, tor, tv, wv
+
+        # --- cost: sum ||A u - b||^2 with u = N z + u0 -------------------------------------------------
+        for fill, a_rows, b_rows in self._fills:
+            fill(ctx, a_rows, b_rows)
+        if self._H is None or self._A[self._var_rows].tobytes() != self._var_bytes:
+            self._update_hessian()
+        H, AN, b = self._H, self._AN, self._b
+        dx, dz = (qa[1] - qa[0]) / dt, (qa[3] - qa[2]) / dt  # alignment drift velocities (b_eq)
+
+        # --- box constraints on z -----------------------------------------------------------------------
+        u_prev = ctx.u_prev
+        alo, ahi = self.axis_limits.bounds_tick(qa, u_prev[3:], dt)
+        plo, phi = self.platform_limits.box_tick(u_prev, dt)
+        mode, message = "ok", ""
+        conflict = (
+            alo[0] > ahi[0] or alo[1] > ahi[1] or alo[2] > ahi[2] or alo[3] > ahi[3]
+            or plo[0] > phi[0] or plo[1] > phi[1] or plo[2] > phi[2]
+        )
+        zlo, zhi = self._zlo, self._zhi
+        if conflict:
+            mode, message = "braking", "hard limits conflict (a state that cannot stop within its limits)"
+        else:
+            zl_h = max(alo[0] - 0.5 * dx, alo[1] + 0.5 * dx)
+            zh_h = min(ahi[0] - 0.5 * dx, ahi[1] + 0.5 * dx)
+            zl_v = max(alo[2] - 0.5 * dz, alo[3] + 0.5 * dz)
+            zh_v = min(ahi[2] - 0.5 * dz, ahi[3] + 0.5 * dz)
+            if zl_h > zh_h or zl_v > zh_v:
+                # relax the drift correction to the closest value the limits allow (see docs)
+                dx = min(max(dx, alo[0] - ahi[1]), ahi[0] - alo[1])
+                dz = min(max(dz, alo[2] - ahi[3]), ahi[2] - alo[3])
+                zl_h = max(alo[0] - 0.5 * dx, alo[1] + 0.5 * dx)
+                zh_h = min(ahi[0] - 0.5 * dx, ahi[1] + 0.5 * dx)
+                zl_v = max(alo[2] - 0.5 * dz, alo[3] + 0.5 * dz)
+                zh_v = min(ahi[2] - 0.5 * dz, ahi[3] + 0.5 * dz)
+                mode, message = "relaxed", "alignment drift correction limited by the axis limits"
+            zlo[:] = (plo[0], plo[1], plo[2], zl_h, zl_v)
+            zhi[:] = (phi[0], phi[1], phi[2], zh_h, zh_v)
+
+        # --- solve --------------------------------------------------------------------------------------
+        z = None
+        if not conflict:
+            # linear term g = -(A N)^T (b - A u0); G t <= h with h = h0 + [0; G_acc p]
+            if dx != 0.0 or dz != 0.0:
+                u0 = np.array([0.0, 0.0, 0.0, 0.5 * dx, -0.5 * dx, 0.5 * dz, -0.5 * dz])
+                g = AN.T @ (self._A @ u0 - b)
+            else:
+                g = self._ANt_neg @ b
+            h = self._h
+            np.dot(self._G3, u_prev[:3], out=h)
+            h *= self._acc_mask
+            h += self._h0
+            z, ok = self.backend.solve(H, g, zlo, zhi, h, self._Hinv)
+            if not ok and self._rescue is not self.backend:
+                z, ok = self._rescue.solve(H, g, zlo, zhi, h)
+                mode, message = "relaxed", f"{self.backend.name} failed; solved by daqp"
+            if not ok or not math.isfinite(z.sum()):
+                mode, message, z = "braking", "no QP solver succeeded", None
+        if z is None:
+            tw = self.platform_limits.brake(np.asarray(u_prev[:3]), dt)
+            ax = self.axis_limits.brake(np.asarray(u_prev[3:]), dt)
+            vh, vv = 0.5 * float(ax[0] + ax[1]), 0.5 * float(ax[2] + ax[3])
+            u = [float(tw[0]), float(tw[1]), float(tw[2]), vh, vh, vv, vv]
+        else:
+            np.clip(z, zlo, zhi, out=z)  # drop solver tolerance from the box
+            z0, z1, z2, z3, z4 = z.tolist()
+            u = [z0, z1, z2, z3 + 0.5 * dx, z3 - 0.5 * dx, z4 + 0.5 * dz, z4 - 0.5 * dz]
+
+        # --- wheels -------------------------------------------------------------------------------------
+        steering_limited = False
+        if self.steering is not None:
+            states, achieved = self.steering.limiter.step((u[0], u[1], u[2]))
+            self.last_wheels = states
+            ax_, ay_, aw_ = float(achieved[0]), float(achieved[1]), float(achieved[2])
+            if max(abs(ax_ - u[0]), abs(ay_ - u[1]), abs(aw_ - u[2])) > 1e-9:
+                steering_limited = True
+                if z is not None:
+                    vh, vv = self._solve_axes(H, g, z, (ax_, ay_, aw_))
+                    u[3:] = [vh + 0.5 * dx, vh - 0.5 * dx, vv + 0.5 * dz, vv - 0.5 * dz]
+                u[0], u[1], u[2] = ax_, ay_, aw_
+        ctx.u_prev = u
+        self.last_twist = np.array(u[:3])
+
+        # --- output -------------------------------------------------------------------------------------
+        v = np.zeros(lay.nv)
+        v[cols] = u
+        if self.last_wheels is not None:
+            angles, speeds = self.last_wheels.angles, self.last_wheels.speeds
+            inv_dt, inv_r = 1.0 / dt, 1.0 / self._radius
+            for k, iq in enumerate(self._steer_q):
+                diff = float(angles[k]) - math.atan2(q[iq + 1], q[iq])
+                v[self._steer_v[k]] = math.remainder(diff, 2.0 * math.pi) * inv_dt
+                v[self._drive_v[k]] = float(speeds[k]) * inv_r
+
+        # --- status (cheap scalars; the TrackerStatus object is built on demand) -----------------------
+        pd = ctx.p_detector
+        ex = c * (tgt[0] - pd[0]) + s * (tgt[1] - pd[1])
+        ez = tgt[2] - pd[2]
+        al = self.axis_limits
+        reachable = (
+            al._lo[1] <= ex + qa[1] <= al._hi[1] and al._lo[3] <= ez + qa[3] <= al._hi[3]
+        )
+        self._status_raw = (mode, steering_limited, reachable, (float(ex), float(ez)), None, message)
+        self.counts[mode] += 1
+        if steering_limited:
+            self.counts["steering_limited"] += 1
+        if not reachable:
+            self.counts["unreachable"] += 1
+        return v
+
+    def _solve_axes(self, H, g, z, twist) -> tuple[float, float]:
+        """Axis part [v_h, v_v] of the QP with the platform twist fixed to ``twist`` (box-constrained, DAQP)."""
+        haa = np.ascontiguousarray(H[3:, 3:])
+        ga = g[3:] + H[3:, :3] @ np.asarray(twist)
+        za, ok = self._axis_solver.solve(haa, ga, self._zlo[3:], self._zhi[3:], np.zeros(0))
+        if not ok:
+            return float(z[3]), float(z[4])
+        return (
+            min(max(float(za[0]), self._zlo[3]), self._zhi[3]),
+            min(max(float(za[1]), self._zlo[4]), self._zhi[4]),
+        )
