@@ -112,12 +112,12 @@ def test_animation_plays_in_headless_chromium(tmp_path):
     from tfs_kin.viz import write_animation_html
 
     tfs = tk.load_tfs()
-    t = np.linspace(0.0, 4.0, 41)
+    t = np.linspace(0.0, 2.0, 21)
     qs = np.tile(tfs.neutral(), (t.size, 1))
-    qs[:, 1] = -0.6 * t  # the platform slides 2.4 m sideways (to its right) over 4 s
+    qs[:, 1] = -1.2 * t  # the platform slides 2.4 m sideways (to its right) over 2 s
     page = write_animation_html(tmp_path / "anim.html", tfs, t, qs, loop=False)
     early = _screenshot_at(page, tmp_path / "early.png", tmp_path, 200)
-    late = _screenshot_at(page, tmp_path / "late.png", tmp_path, 3500)
+    late = _screenshot_at(page, tmp_path / "late.png", tmp_path, 1900)
     moved = np.any(np.abs(early - late) > 30.0, axis=2)
     assert moved.mean() > 0.01, f"only {moved.mean():.4%} of the pixels changed while the animation played"
 

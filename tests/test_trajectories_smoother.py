@@ -126,6 +126,10 @@ def test_bad_inputs():
     sm.update([0.1, 0.1])  # still usable after a rejected target
     with pytest.raises(tk.TrajectoryError, match="outside"):
         OnlineSmoother(1, DT, 1, 1, 1, -0.4, 0.4, initial_position=[0.5])
+    with pytest.raises(tk.TrajectoryError, match="no trajectory from this state"):
+        OnlineSmoother(
+            1, DT, 1.0, 10.0, 10.0, initial_position=[0.0], initial_velocity=[0.9], initial_acceleration=[5.0]
+        )
     with pytest.raises(tk.TrajectoryError, match="cannot stop"):
         OnlineSmoother(1, DT, 1.5, 2.0, 20.0, -0.4, 0.4, initial_position=[0.3], initial_velocity=[1.0])
 

@@ -259,7 +259,7 @@ PLATFORM_IDENTIFIED = ChannelModel(
 #: Walk-calibrated platform (SPEC 3 "Known inconsistency"): cached result of the grey-box fit of C and b to the
 #: seed's described walk trial (5.3) by tfs_kin.dynamics.calibration.fit_walk_calibrated(); a test re-runs it.
 PLATFORM_WALK_CALIBRATED = ChannelModel(
-    "platform-walk-calibrated", 120.17, 0.1972, MASSES.total_kg, "grey-box fit to the described walk of 5.3"
+    "platform-walk-calibrated", 93.97, 0.1216, MASSES.total_kg, "grey-box fit to the described walk of 5.3"
 )
 HORIZONTAL_SIMPLE = ChannelModel(
     "horizontal", 2335.0, 4.14, MASSES.left_horizontal_kg + MASSES.left_vertical_kg, "Table 5 (simple)"

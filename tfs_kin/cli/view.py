@@ -53,12 +53,15 @@ def run(args) -> int:
 
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, _terminate)
-    with LiveViewer(open_browser=args.open) as viewer:
-        add_robot(viewer.vis, robot)
-        set_camera(viewer.vis, camera, target)
-        print(f"MeshCat viewer of {robot.name} at {viewer.url} (server pid {viewer.pid}); Ctrl-C to stop", flush=True)
-        try:
+    try:
+        with LiveViewer(open_browser=args.open) as viewer:
+            add_robot(viewer.vis, robot)
+            set_camera(viewer.vis, camera, target)
+            print(
+                f"MeshCat viewer of {robot.name} at {viewer.url} (server pid {viewer.pid}); Ctrl-C to stop",
+                flush=True,
+            )
             viewer.wait_forever()
-        except KeyboardInterrupt:
-            print("stopping the MeshCat server", file=sys.stderr)
+    except KeyboardInterrupt:  # the normal way to end a live view; the with block has stopped the server
+        print("stopped the MeshCat server", file=sys.stderr)
     return 0

@@ -179,6 +179,7 @@ class ClosedLoop:
         the axes' measured error includes the platform's motion (camera, eq 88); ``False``: each channel's
         error is ``r_i - y_i`` (encoder-referenced, as in the seed's uncoupled tests).
     alignment : list of :class:`Alignment`.
+    label : name recorded as the parameter set when ``params`` is a dict.
     """
 
     def __init__(
@@ -198,6 +199,7 @@ class ClosedLoop:
         ground_reference: bool = True,
         alignment: list[Alignment] | None = None,
         seed: int = 0,
+        label: str | None = None,
     ):
         self.channels = check_channels(channels)
         self.scheme = choice(scheme, "scheme", dec.SCHEMES)
@@ -210,7 +212,7 @@ class ClosedLoop:
             plant_params = channel_parameters(params, horizontal)
             design = channel_parameters(params) if design_params is None else resolve_params(design_params)
         else:
-            self.params_name = "custom"
+            self.params_name = "custom" if label is None else str(label)
             plant_params = resolve_params(params)
             design = plant_params if design_params is None else resolve_params(design_params)
         self.plant_params = plant_params

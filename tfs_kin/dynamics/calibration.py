@@ -87,15 +87,20 @@ def platform_channel(c_mm: float, b: float, params_name: str = "custom") -> Chan
 
 
 def simulate_described_walk(c_mm: float, b: float, dt: float = 1e-3):
-    """Closed-loop platform response to the described walk with the eq-19 PD: (t, torso, platform, u)."""
+    """Closed-loop platform response to the described walk with the eq-19 PD: (t, torso, platform, u).
+
+    The torso position is fed at 40 Hz (5.3): the controller gets a new error sample every 25 ms (ZOH) and
+    differentiates it at that rate (filtered); the loop runs at ``1/dt``.
+    """
     from ..control.loop import ClosedLoop
-    from ..control.sensors import zoh
 
     t = np.arange(int(round(WALK_DURATION_S / dt)) + 1) * dt
     torso, _, _ = described_walk(t)
-    ref = zoh(torso, t, WALK_INPUT_HZ, dt)
-    loop = ClosedLoop(["platform"], {"platform": platform_channel(c_mm, b)}, "coupled", dt=dt)
-    res = loop.simulate(ref[:, None])
+    loop = ClosedLoop(
+        ["platform"], {"platform": platform_channel(c_mm, b)}, "coupled", dt=dt, ground_reference=False,
+        sensor_rate_hz={"platform": WALK_INPUT_HZ},
+    )  # fmt: skip
+    res = loop.simulate(torso[:, None])
     return t, torso, res.y[:, 0], res.u[:, 0]
 
 

@@ -68,6 +68,8 @@ class KinematicFilter:
     stale_s : the filter reports "predicting" when its last accepted sample is older than this (s).
     reinit_after : consecutive gated rejections after which the filter restarts on the newest sample.
     angle_dims : coordinates that are angles (innovation wrapped to (-pi, pi]).
+    coast_s : optional; when set, a prediction further than ``stale_s`` past the last sample lets the
+        velocity decay with this time constant (s): the drift across an occlusion stays below ``v coast_s``.
     """
 
     def __init__(
@@ -81,6 +83,7 @@ class KinematicFilter:
         stale_s: float = 0.05,
         reinit_after: int = 4,
         angle_dims=(),
+        coast_s: float | None = None,
     ):
         if order not in (1, 2):
             raise InputError(f"order: must be 1 or 2, got {order!r}")
@@ -94,6 +97,7 @@ class KinematicFilter:
         self.stale_s = finite_scalar(stale_s, "stale_s", positive=True)
         self.reinit_after = int(reinit_after)
         self.angle_dims = np.array(sorted(set(int(i) for i in angle_dims)), dtype=int)
+        self.coast_s = None if coast_s is None else finite_scalar(coast_s, "coast_s", positive=True)
         self.reset()
 
     # ------------------------------------------------------------------------------------------------
@@ -182,6 +186,15 @@ class KinematicFilter:
             raise InputError("KinematicFilter.predict: no sample accepted yet")
         h = float(t) - self.t
         x = self.x
+        if self.coast_s is not None and h > self.stale_s:
+            # damped prediction across a gap: beyond stale_s the velocity decays with time constant coast_s,
+            # so the drift stays bounded (v * coast_s) instead of growing without limit
+            h0, tau = self.stale_s, self.coast_s
+            g = math.exp(-(h - h0) / tau)
+            hh = h0 + tau * (1.0 - g)
+            if self.order == 1:
+                return x[:, 0] + hh * x[:, 1], x[:, 1] * g
+            return x[:, 0] + hh * x[:, 1] + 0.5 * h0 * h0 * x[:, 2], (x[:, 1] + h0 * x[:, 2]) * g
         if self.order == 1:
             p = x[:, 0] + h * x[:, 1]
             v = x[:, 1]

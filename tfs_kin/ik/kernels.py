@@ -2,8 +2,9 @@
 
 Why hand-written and compiled: one IK iteration has a budget of 25 us, and on small (5..6 x 7..9) matrices
 every NumPy call costs ~1 us of Python overhead, so the same arithmetic written with NumPy calls takes ~50 us.
-The functions below are plain NumPy/Python code; when :mod:`numba` is installed they are compiled (cached on
-disk), otherwise they run as they are (same results, slower). Pinocchio still does all kinematics (forward
+The small functions below are plain NumPy/Python code; when :mod:`numba` is installed they are compiled
+(cached on disk), otherwise they run as they are (same results, slower). The SVD itself stays outside the
+compiled code (LAPACK ``dgesdd`` via :func:`tfs_kin.ik.pinv.thin_svd`) so compiling takes seconds, not tens. Pinocchio still does all kinematics (forward
 kinematics, frame Jacobians); these functions only do the linear algebra of eqs 115-134 on its outputs.
 """
 
@@ -12,6 +13,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from .pinv import thin_svd
 
 try:  # pragma: no cover - depends on the environment
     import numba
@@ -27,7 +30,7 @@ except ImportError:  # pragma: no cover
         return fn
 
 
-__all__ = ["HAVE_NUMBA", "log3", "pose_error6", "limited_step"]
+__all__ = ["HAVE_NUMBA", "gains_step", "limited_step", "log3", "outside_box", "pose_error6", "task_rows"]
 
 
 @_jit
@@ -99,10 +102,36 @@ def pose_error6(Rc, tc, Rt, pt, axis, rho):
 
 
 @_jit
-def _resolve(J, dz, b, use_b, cond_max, damping_max, damping_sigma):
-    """dq = J^+ dz, dq_ns = (I - J^+ J) b with the seed's truncation (eqs 131-134) and optional damping."""
-    n = J.shape[1]
-    U, S, Vt = np.linalg.svd(J, full_matrices=False)
+def task_rows(J6, e6, Rc, axis, scale):
+    """Task Jacobian and scaled twist: [J_v; J_w], scale [e_p; e_r] (axis < 0), or with a free axis k the two
+    rotation rows projected on the columns of R_c perpendicular to it (5-DOF)."""
+    nv = J6.shape[1]
+    if axis < 0:
+        return J6.copy(), scale * e6
+    J = np.empty((5, nv))
+    dz = np.empty(5)
+    for i in range(3):
+        dz[i] = scale * e6[i]
+        for j in range(nv):
+            J[i, j] = J6[i, j]
+    row = 3
+    for c in range(3):
+        if c == axis:
+            continue
+        dz[row] = scale * (Rc[0, c] * e6[3] + Rc[1, c] * e6[4] + Rc[2, c] * e6[5])
+        for j in range(nv):
+            J[row, j] = Rc[0, c] * J6[3, j] + Rc[1, c] * J6[4, j] + Rc[2, c] * J6[5, j]
+        row += 1
+    return J, dz
+
+
+@_jit
+def gains_step(U, S, Vt, dz, b, use_b, cond_max, damping_max, damping_sigma):
+    """dq = V diag(g) U^T dz and dq_ns = (I - V_r V_r^T) b from a thin SVD, with the seed's truncation
+    (g_i = 0 when sigma_1/sigma_i > cond_max, eqs 133-134) and optional damping g_i = sigma_i/(sigma_i^2 +
+    lambda^2), lambda^2 = lambda_max^2 (1 - (sigma_min/eps)^2) for sigma_min < eps. Returns (dq, dq_ns,
+    dropped, sigma_1/sigma_min)."""
+    n = Vt.shape[1]
     m = S.shape[0]
     dq = np.zeros(n)
     dq_ns = np.zeros(n)
@@ -121,7 +150,7 @@ def _resolve(J, dz, b, use_b, cond_max, damping_max, damping_sigma):
         lam2 = damping_max * damping_max * (1.0 - x * x)
     for i in range(r):
         u = 0.0
-        for k in range(J.shape[0]):
+        for k in range(U.shape[0]):
             u += U[k, i] * dz[k]
         g = S[i] / (S[i] * S[i] + lam2)
         for j in range(n):
@@ -139,88 +168,52 @@ def _resolve(J, dz, b, use_b, cond_max, damping_max, damping_sigma):
 
 
 @_jit
+def outside_box(dq, dq_ns, lo, hi):
+    """True when dq + dq_ns leaves [lo, hi] anywhere (1e-12 slack)."""
+    for j in range(dq.shape[0]):
+        f = dq[j] + dq_ns[j]
+        if f < lo[j] - 1e-12 or f > hi[j] + 1e-12:
+            return True
+    return False
+
+
+def _svd_step(J, dz, b, use_b, cond_max, damping_max, damping_sigma):
+    u, s, vt = thin_svd(J)
+    return gains_step(u, s, vt, dz, b, use_b, cond_max, damping_max, damping_sigma)
+
+
 def limited_step(J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_max, damping_sigma):
     """One joint step of eq 115 inside the box lo <= dq <= hi (saturation in the null space).
 
-    Task rows: [J_v; J_w] and [e_p; e_r] (axis < 0), or with a free axis k the two rotation rows projected on
-    the columns of R_c perpendicular to it (5-DOF). The twist is scaled by ``scale`` (the r_max sub-step,
-    eqs 126-128). Joints whose step leaves the box are fixed at the bound and the rest re-solved for the
-    remaining task (Flacco et al. 2012). Returns (dq, dq_ns, dropped, sigma_ratio); dq + dq_ns and dq are both
-    inside the box.
+    The twist is scaled by ``scale`` (the r_max sub-step, eqs 126-128) and mapped by the truncated SVD
+    inverse. Joints whose step leaves the box are fixed at the bound and the others re-solved for the rest of
+    the task (Flacco et al. 2012; the rare path, in NumPy). Returns (dq, dq_ns, dropped, sigma_ratio); both
+    dq + dq_ns and dq are inside the box.
     """
-    nv = J6.shape[1]
-    if axis < 0:
-        m = 6
-        J = J6.copy()
-        dz = scale * e6
-    else:
-        m = 5
-        J = np.empty((5, nv))
-        dz = np.empty(5)
-        for i in range(3):
-            dz[i] = scale * e6[i]
-            for j in range(nv):
-                J[i, j] = J6[i, j]
-        row = 3
-        for c in range(3):
-            if c == axis:
-                continue
-            s = Rc[0, c] * e6[3] + Rc[1, c] * e6[4] + Rc[2, c] * e6[5]
-            dz[row] = scale * s
-            for j in range(nv):
-                J[row, j] = Rc[0, c] * J6[3, j] + Rc[1, c] * J6[4, j] + Rc[2, c] * J6[5, j]
-            row += 1
-    dq, dq_ns, dropped, ratio = _resolve(J, dz, b, use_b, cond_max, damping_max, damping_sigma)
-    eps = 1e-12
-    free = np.ones(nv, dtype=np.bool_)
+    J, dz = task_rows(J6, e6, Rc, axis, scale)
+    dq, dq_ns, dropped, ratio = _svd_step(J, dz, b, use_b, cond_max, damping_max, damping_sigma)
+    if not outside_box(dq, dq_ns, lo, hi):
+        return dq, dq_ns, dropped, ratio
+    nv = J.shape[1]
+    free = np.ones(nv, dtype=bool)
     fixed = np.zeros(nv)
     for _ in range(nv):
-        viol = False
-        for j in range(nv):
-            if free[j]:
-                f = dq[j] + dq_ns[j]
-                if f < lo[j] - eps or f > hi[j] + eps:
-                    viol = True
-                    fixed[j] = min(hi[j], max(lo[j], f))
-                    free[j] = False
-        if not viol:
+        full = dq + dq_ns
+        viol = free & ((full < lo - 1e-12) | (full > hi + 1e-12))
+        if not viol.any():
             break
-        nf = 0
-        for j in range(nv):
-            if free[j]:
-                nf += 1
-        if nf == 0:
-            dq[:] = fixed
-            dq_ns[:] = 0.0
+        fixed[viol] = np.clip(full[viol], lo[viol], hi[viol])
+        free &= ~viol
+        dq = fixed.copy()
+        dq_ns = np.zeros(nv)
+        if not free.any():
             break
-        cols = np.empty(nf, dtype=np.int64)
-        k = 0
-        for j in range(nv):
-            if free[j]:
-                cols[k] = j
-                k += 1
-        Jf = np.empty((m, nf))
-        dzf = dz.copy()
-        for i in range(m):
-            for j in range(nv):
-                if not free[j]:
-                    dzf[i] -= J[i, j] * fixed[j]
-            for k in range(nf):
-                Jf[i, k] = J[i, cols[k]]
-        bf = np.empty(nf)
-        for k in range(nf):
-            bf[k] = b[cols[k]]
-        sub, sub_ns, dropped, ratio = _resolve(Jf, dzf, bf, use_b, cond_max, damping_max, damping_sigma)
-        for j in range(nv):
-            if not free[j]:
-                dq[j] = fixed[j]
-                dq_ns[j] = 0.0
-        for k in range(nf):
-            dq[cols[k]] = sub[k]
-            dq_ns[cols[k]] = sub_ns[k]
+        sub, sub_ns, dropped, ratio = _svd_step(np.ascontiguousarray(J[:, free]), dz - J[:, ~free] @ fixed[~free],
+                                                np.ascontiguousarray(b[free]), use_b, cond_max, damping_max,
+                                                damping_sigma)
+        dq[free] = sub
+        dq_ns[free] = sub_ns
     # numerical safety: both candidate steps inside the box (null-space part trimmed first)
-    for j in range(nv):
-        dq[j] = min(hi[j], max(lo[j], dq[j]))
-        f = min(hi[j], max(lo[j], dq[j] + dq_ns[j]))
-        dq_ns[j] = f - dq[j]
+    dq = np.clip(dq, lo, hi)
+    dq_ns = np.clip(dq + dq_ns, lo, hi) - dq
     return dq, dq_ns, dropped, ratio

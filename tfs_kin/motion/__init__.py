@@ -11,9 +11,12 @@ from __future__ import annotations
 from .loader import FORMATS, detect_format, load, load_all
 from .pipeline import activity_axes, lowpass, preprocess, relative_to_reference, resample, to_activity_frame
 from .recording import CANONICAL_JOINTS, Recording
+from .synthetic import ACTIVITIES, HEIGHTS_IN, synthetic
 
 __all__ = [
+    "ACTIVITIES",
     "CANONICAL_JOINTS",
+    "HEIGHTS_IN",
     "FORMATS",
     "Recording",
     "activity_axes",
@@ -24,5 +27,6 @@ __all__ = [
     "preprocess",
     "relative_to_reference",
     "resample",
+    "synthetic",
     "to_activity_frame",
 ]

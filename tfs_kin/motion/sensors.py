@@ -210,7 +210,8 @@ class LaserScanner:
         self.noise_m = finite_scalar(noise_m, "noise_m", nonnegative=True)
         half = finite_scalar(half_fov_deg, "half_fov_deg", positive=True)
         step = finite_scalar(step_deg, "step_deg", positive=True)
-        self.angles = np.radians(np.arange(-half, half + 1e-9, step))
+        k = int(np.floor(half / step + 1e-9))
+        self.angles = np.radians(step * np.arange(-k, k + 1))  # symmetric about the laser line
         self.range_m = (finite_scalar(range_m[0], "range_min"), finite_scalar(range_m[1], "range_max"))
         if not 0 <= self.range_m[0] < self.range_m[1]:
             raise InputError(f"range_m must be 0 <= min < max, got {range_m}")

@@ -98,7 +98,7 @@ def walk_stats(rec: Recording, moving_fraction: float = 0.5) -> dict[str, float]
       direction) per minute of steady walking.
     * ``knee_excursion_deg``: mean over sides of max - min knee flexion during steady walking.
     * ``pelvis_bob_m``: 95th - 5th percentile of the vertical pelvis motion minus its 0.5 Hz trend.
-    * ``turn_deg``: heading change from the first to the last 10 % of the walk (facing yaw);
+    * ``turn_deg``: facing-yaw change from the first to the last 10 % of the steady (moving) samples;
       ``turn_rate_max_dps``: peak |yaw rate| with yaw low-passed at 1 Hz.
     """
     rec = _ready(rec)
@@ -124,8 +124,9 @@ def walk_stats(rec: Recording, moving_fraction: float = 0.5) -> dict[str, float]
     out["pelvis_bob_m"] = float(np.percentile(z[moving], 95) - np.percentile(z[moving], 5))
     if "hip_left" in rec.joints and "hip_right" in rec.joints:
         yaw = _smooth(facing_yaw(rec), fs, 1.0)
-        n = max(1, len(yaw) // 10)
-        out["turn_deg"] = float(np.degrees(np.mean(yaw[-n:]) - np.mean(yaw[:n])))
+        mv = np.flatnonzero(moving)
+        n = max(1, mv.size // 10)
+        out["turn_deg"] = float(np.degrees(np.mean(yaw[mv[-n:]]) - np.mean(yaw[mv[:n]])))
         out["turn_rate_max_dps"] = float(np.degrees(np.max(np.abs(np.gradient(yaw, t)))))
     return out
 

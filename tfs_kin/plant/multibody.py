@@ -245,15 +245,18 @@ class PlanarPlant:
         vfull[self.iv] = nu
         h = pin.nonLinearEffects(self.model, self.data, self.q, vfull)[self.iv]
         nu = nu + self._Gc @ (W.T @ f - h[:3]) + self._Ga @ (tau_ax - h[3:])
-        # integrate; axes stop at their hard travel (inelastic end stop)
+        # end stops: an axis that would leave its travel is stopped by an inelastic impulse between the
+        # carriage and the platform (mass-metric projection with that axis locked: momentum is conserved)
+        qa = self.q[self.iq_axes]
+        qn = qa + nu[3:] * self.dt
+        hit = ((qn < self.lower) & (nu[3:] < 0.0)) | ((qn > self.upper) & (nu[3:] > 0.0))
+        if hit.any():
+            nu = self._lock(nu, hit)
+            self.hit_count += int(hit.sum())
         vfull[self.iv] = nu * self.dt
         q = pin.integrate(self.model, self.q, vfull)
         qa = q[self.iq_axes]
-        hit = (qa < self.lower) | (qa > self.upper)
-        if hit.any():
-            q[self.iq_axes] = np.minimum(np.maximum(qa, self.lower), self.upper)
-            nu[3:][hit] = 0.0
-            self.hit_count += int(hit.sum())
+        q[self.iq_axes] = np.minimum(np.maximum(qa, self.lower), self.upper)
         self.hit_limit = hit
         self.rolled = self.rolled + self.dt * (W @ nu[:3])
         self.q = q
@@ -261,6 +264,17 @@ class PlanarPlant:
         self.u_drive = ud
         self.u_axes = ua
         self.t += self.dt
+
+    def _lock(self, nu: np.ndarray, locked: np.ndarray) -> np.ndarray:
+        """Project ``nu`` (mass metric) onto the admissible velocities with the ``locked`` axes at rest."""
+        N = self._basis()
+        k = N.shape[1]
+        free = np.flatnonzero(~locked)
+        T = np.zeros((7, k + free.size))
+        T[:3, :k] = N
+        T[3 + free, k + np.arange(free.size)] = 1.0
+        TtM = T.T @ self._M
+        return T @ np.linalg.solve(TtM @ T, TtM @ nu)
 
     def brake(self, engaged: bool = True) -> None:
         """Disable the drives for the next step: zero motor force and, when ``engaged``, the brakes hold."""

@@ -68,6 +68,12 @@ class FollowConfig:
     controller_hz: float = 100.0
     #: prediction horizon of the controllers beyond "now" (s): covers the servo lag
     lookahead_s: float = 0.02
+    #: jerk limit of the axes' reference blend (m/s^3). Assumption: the axes reach their 8 m/s^2 planning
+    #: acceleration within ~10 ms (their electrical time constant is far shorter; LIMITS.jerk_mps3 = 200 would
+    #: take 40 ms and the blend of successive plans would wander)
+    blend_jerk_mps3: float = 1000.0
+    #: 1: the blend also carries the velocity jump between plans (C1 reference); 0: position only (C0)
+    blend_velocity: float = 0.0
     sensors: SensorConfig = field(default_factory=SensorConfig)
     bound: bool = True
     #: "limiter": tfs_kin.wheels.SteeringLimiter every tick; "icr": the exact ICR inverse, steering rate
@@ -125,7 +131,7 @@ def load_motion(cfg: FollowConfig):
     return synth(cfg.activity, height_in=cfg.height_in, seed=cfg.seed)
 
 
-def _icr_command(icr, twist, current):
+def _icr_flip(icr, twist, current):
     """Exact ICR inverse (tfs_kin.wheels) with each wheel flipped to the heading nearer ``current``."""
     st = icr.inverse(twist, previous=current)
     ang, spd = np.asarray(st.angles, dtype=float), np.asarray(st.speeds, dtype=float)
@@ -133,6 +139,16 @@ def _icr_command(icr, twist, current):
     flip = np.abs(d) > 0.5 * math.pi
     ang = np.where(flip, (ang + 2.0 * math.pi) % (2.0 * math.pi) - math.pi, ang)
     return ang, np.where(flip, -spd, spd)
+
+
+def _icr_command(icr, twist, plant):
+    """Steer towards the ICR solution of ``twist``; drive only the part of it that the wheels' *present*
+    angles admit (projection on the plant's admissible twists), so that no wheel fights another while the
+    steering servos turn. Returns (angles, speeds, realised twist)."""
+    ang, _ = _icr_flip(icr, twist, plant.steer)
+    N = plant._basis()
+    ach = N @ (N.T @ np.asarray(twist, dtype=float))
+    return ang, plant._W @ ach, ach
 
 
 class _Estimators:
@@ -143,10 +159,37 @@ class _Estimators:
             3, order=1, process_noise=20.0, measurement_noise=max(sc.camera_noise_m, 1e-4),
             stale_s=sc.camera_latency_s + 1.5 / sc.camera_hz,
         )
-        self.torso = KinematicFilter(
-            3, order=1, process_noise=5.0, measurement_noise=max(sc.laser_noise_m, 1e-4),
-            stale_s=sc.laser_latency_s + 1.5 / sc.laser_hz, angle_dims=[2], gate_sigma=5.0,
+        stale = sc.laser_latency_s + 1.5 / sc.laser_hz
+        self.torso_xy = KinematicFilter(
+            2, order=1, process_noise=5.0, measurement_noise=max(sc.laser_noise_m, 1e-4), stale_s=stale,
+            gate_sigma=5.0,
         )
+        #: the heading filter is slower (small process noise): the platform should not copy the torso's
+        #: gait-frequency yaw oscillation, only its course
+        self.heading = KinematicFilter(
+            1, order=1, process_noise=0.2, measurement_noise=max(sc.laser_heading_noise_rad, 1e-4),
+            stale_s=stale, angle_dims=[0], gate_sigma=5.0,
+        )
+        self.torso = self
+
+    @property
+    def initialised(self) -> bool:
+        return self.torso_xy.initialised and self.heading.initialised
+
+    def update(self, t, z) -> None:
+        self.torso_xy.update(t, z[:2])
+        if self.heading.initialised:  # keep the yaw continuous with the filter state
+            h = self.heading.x[0, 0]
+            z = (z[0], z[1], h + ((z[2] - h + math.pi) % (2 * math.pi) - math.pi))
+        self.heading.update(t, z[2:3])
+
+    def predict(self, t):
+        p, v = self.torso_xy.predict(t)
+        ph, vh = self.heading.predict(t)
+        return np.concatenate([p, ph]), np.concatenate([v, vh])
+
+    def predicting(self, t) -> bool:
+        return self.torso_xy.predicting(t) or self.heading.predicting(t)
 
 
 # --------------------------------------------------------------------------------------------------------
@@ -191,7 +234,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     from ..wheels import IcrSolver, SteeringLimiter
 
     icr = IcrSolver.from_robot(robot)
-    steer0, _ = _icr_command(icr, tw0, np.zeros(plant.n))
+    steer0, _ = _icr_flip(icr, tw0, np.zeros(plant.n))
     plant.reset(q0, steer0, np.concatenate([tw0, ref_v[3:]]))
 
     supervisor = _make_supervisor(supervisor, inject)
@@ -212,8 +255,10 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     L = LIMITS
     vmax = [L.platform_speed_mps] * 2 + [L.platform_yaw_rate_rps] + [L.horizontal_speed_mps] * 2 + [L.vertical_speed_mps] * 2
     amax = [L.platform_accel_mps2] * 2 + [L.platform_yaw_accel_rps2] + [L.horizontal_accel_mps2] * 2 + [L.vertical_accel_mps2] * 2
-    jmax = [L.jerk_mps3] * 7
+    jmax = [L.jerk_mps3] * 3 + [cfg.blend_jerk_mps3] * 4
     vlin, wmax = L.platform_speed_mps, L.platform_yaw_rate_rps
+    carry_v = float(cfg.blend_velocity)
+    bvmax, bamax, bjmax = 0.99 * np.array(vmax), 0.99 * np.array(amax), np.array(jmax)
     blend = OnlineSmoother(7, dt, max_velocity=vmax, max_acceleration=amax, max_jerk=jmax,
                            initial_position=[0.0] * 7, synchronization="none")
     limiter = SteeringLimiter(icr, dt=dt)
@@ -296,8 +341,6 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             est.joint.update(tc, z)
         while las_q and las_q[0][0] <= t + 1e-12:
             _, tl, z = las_q.pop(0)
-            if est.torso.initialised:  # keep the yaw continuous with the filter state
-                z[2] = est.torso.x[2, 0] + ((z[2] - est.torso.x[2, 0] + math.pi) % (2 * math.pi) - math.pi)
             est.torso.update(tl, z)
         ready = est.joint.initialised and est.torso.initialised
         # 4. controller -> plan; 5. blend the jump with Ruckig
@@ -309,8 +352,10 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             est_j, _ = est.joint.predict(t)
             est_t, _ = est.torso.predict(t)
             plan_p[2] = old_p[2] + ((plan_p[2] - old_p[2] + math.pi) % (2 * math.pi) - math.pi)
-            bp, bv, ba = blend.position, blend.velocity, blend.acceleration
-            blend.reset(bp + old_p - plan_p, bv + old_v - plan_v, ba)
+            bv = np.clip(blend.velocity + (old_v - plan_v) * carry_v, -bvmax, bvmax)
+            ba = blend.acceleration
+            ba = np.where(np.abs(bv) + ba * ba / (2.0 * bjmax) < bvmax, np.clip(ba, -bamax, bamax), 0.0)
+            blend.reset(blend.position + old_p - plan_p, bv, ba)
             t_plan, tau = t, 0.0
             ctrl_ticks += 1
         bp, bv, ba = blend.update([0.0] * 7)
@@ -334,13 +379,11 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             if not (np.isfinite(speeds).all() and np.isfinite(angles).all()):
                 # safe fallback: the exact ICR inverse, flipped to the nearer heading; the plant's steering
                 # servos rate-limit it. Counted in the metrics.
-                angles, speeds = _icr_command(icr, tw, plant.steer)
-                achieved = tw
+                angles, speeds, achieved = _icr_command(icr, tw, plant)
                 limiter.reset(angles)
                 fallback_ticks += 1
         else:
-            angles, speeds = _icr_command(icr, tw, plant.steer)
-            achieved = tw
+            angles, speeds, achieved = _icr_command(icr, tw, plant)
         # 7. servos
         nu = plant.nu
         roll = plant._W @ nu[:3]
@@ -349,12 +392,21 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             acc = (speeds - prev_speed) / dt
             ud += (plant.b_wheel * speeds + m_wheel * acc) / plant.c_wheel
         prev_speed = speeds
-        e_ax = ref_p[3:] - ax
-        ua = kp_ax * e_ax + kd_ax * (ref_v[3:] - nu[3:])
+        # the axes keep the beam where the plan put it although the platform is off its own reference:
+        # the platform's base-x tracking error goes into the horizontal axes' reference (kinematic decoupling)
+        ebx = c * ex + s * ey
+        evx = vxr - nu[0]
+        ax_ref = ref_p[3:].copy()
+        ax_v = ref_v[3:].copy()
+        ax_ref[:2] += ebx
+        ax_v[:2] += evx
+        np.clip(ax_ref, geo.axis_lo, geo.axis_hi, out=ax_ref)
+        e_ax = ax_ref - ax
+        ua = kp_ax * e_ax + kd_ax * (ax_v - nu[3:])
         # decoupling: the horizontal axes feel the platform's base-x acceleration (seed 8.2, eq 41)
         axr = c * ref_a[0] + s * ref_a[1]
         if feedforward:
-            ua += (m_ax * ref_a[3:] + m_couple * axr + plant.b_axes * ref_v[3:]) / plant.c_axes
+            ua += (m_ax * ref_a[3:] + m_couple * axr + plant.b_axes * ax_v) / plant.c_axes
         else:
             ua += m_couple * axr / plant.c_axes
         # 8. supervisor: may cut the drives (zero voltage, brakes) and the x-ray within this tick

@@ -121,13 +121,14 @@ def dof_extrema(profile: ruckig.Profile) -> tuple[float, float]:
     """
     P, V, A = profile.p, profile.v, profile.a
     lo, hi = min(P), max(P)
-    T = J = None
-    for i in range(7):
-        if V[i] * V[i + 1] >= 0.0 and A[i] * A[i + 1] >= 0.0:
-            continue
-        if T is None:
-            T, J = profile.t, profile.j
-        lo, hi = _phase_extrema(T[i], J[i], A[i], V[i], P[i], lo, hi)
+    if min(V) < 0.0 < max(V) or min(A) < 0.0 < max(A):  # else v keeps its sign: p is monotone
+        T = J = None
+        for i in range(7):
+            if V[i] * V[i + 1] >= 0.0 and A[i] * A[i + 1] >= 0.0:
+                continue
+            if T is None:
+                T, J = profile.t, profile.j
+            lo, hi = _phase_extrema(T[i], J[i], A[i], V[i], P[i], lo, hi)
     brake = profile.brake
     if brake.duration > 0.0:
         bt, bj, ba, bv, bp = brake.t, brake.j, brake.a, brake.v, brake.p
@@ -135,6 +136,26 @@ def dof_extrema(profile: ruckig.Profile) -> tuple[float, float]:
             if bt[i] > 0.0:
                 lo, hi = min(lo, bp[i]), max(hi, bp[i])
                 lo, hi = _phase_extrema(bt[i], bj[i], ba[i], bv[i], bp[i], lo, hi)
+    return lo, hi
+
+
+def missed_extrema(profile: ruckig.Profile, lo: float, hi: float) -> tuple[float, float]:
+    """(lo, hi) of Ruckig's ``position_extrema`` widened by what it misses (pantor/ruckig#215): community
+    Ruckig only looks for velocity roots in phases with j != 0. In a phase with j == 0 the velocity
+    v + a s is linear, so it has a root s = -v / a exactly when the boundary velocities change sign; the
+    position there is p + v s + a s^2 / 2. (Brake pre-phases are not covered: use :func:`dof_extrema`.)"""
+    V = profile.v
+    if not min(V) < 0.0 < max(V):
+        return lo, hi
+    J = profile.j
+    P = A = None
+    for i in range(7):
+        if V[i] * V[i + 1] < 0.0 and J[i] == 0.0:
+            if P is None:
+                P, A = profile.p, profile.a
+            s = -V[i] / A[i]
+            x = P[i] + s * (V[i] + 0.5 * A[i] * s)
+            lo, hi = min(lo, x), max(hi, x)
     return lo, hi
 
 
@@ -210,3 +231,25 @@ def _try(otg: ruckig.Ruckig, inp: ruckig.InputParameter, traj: ruckig.Trajectory
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
         return ruckig_message(result)
     return None
+
+
+def reachable_state(v0: np.ndarray, a0: np.ndarray, vmax, amax, jmax, who: str) -> None:
+    """Reject a current state from which the velocity/acceleration limits cannot hold.
+
+    With |jerk| <= j the acceleration a0 needs a0^2/(2 j) of velocity change to return to 0, so the velocity
+    inevitably passes v0 + a0 |a0| / (2 j); beyond +-max_velocity (or |a0| > max_acceleration) every trajectory
+    violates a limit (Ruckig would brake back into them), so :class:`TrajectoryError`.
+    """
+    rel = 1.0 + 1.0e-9
+    v_ext = v0 + a0 * np.abs(a0) / (2.0 * jmax)
+    for bad, what in (
+        (np.abs(a0) > amax * rel, "acceleration is beyond max_acceleration"),
+        (np.abs(v0) > vmax * rel, "velocity is beyond max_velocity"),
+        (np.abs(v_ext) > vmax * rel, "acceleration carries the velocity past max_velocity"),
+    ):
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            raise TrajectoryError(
+                f"{who}: the current {what} for DOF {k} (v = {v0[k]:.6g}, a = {a0[k]:.6g}): no trajectory "
+                "from this state respects the limits"
+            )

@@ -3,7 +3,9 @@
 Community Ruckig accepts ``min_position``/``max_position`` but ignores them (see ``docs/trajectories.md``), so
 :func:`plan` enforces position limits itself:
 
-1. the target (and the current position) must lie within the limits, else :class:`TrajectoryError`;
+1. the target (and the current position) must lie within the limits, and the current velocity/acceleration
+   must allow the velocity and acceleration limits to hold (see :func:`_common.reachable_state`), else
+   :class:`TrajectoryError`;
 2. the time-optimal Ruckig trajectory is computed without position limits ("direct"); if its exact position
    extrema stay within the limits it is returned unchanged -- its duration is bare Ruckig's;
 3. otherwise (the current velocity carries a DOF past a limit before it can turn round) every DOF brakes to
@@ -138,8 +140,10 @@ def plan(
     InputError
         NaN/inf, wrong lengths, non-positive limits.
     TrajectoryError
-        Current or target position outside the limits, a stop that cannot avoid crossing a limit, or a Ruckig
-        calculation failure (e.g. ``ErrorExecutionTimeCalculation`` with extreme limit ratios).
+        Current or target position outside the limits, a current state from which the velocity limit is
+        inevitably exceeded (|v0 + a0 |a0| / (2 j)| > max_velocity) or |a0| > max_acceleration, a stop that
+        cannot avoid crossing a position limit, or a Ruckig calculation failure (e.g.
+        ``ErrorExecutionTimeCalculation`` with extreme limit ratios).
     """
     p0 = C.dof_vector(current, "current", None)
     dofs = p0.size
@@ -157,7 +161,7 @@ def plan(
 
     _inside(p0, lo, hi, "current position")
     _inside(pf, lo, hi, "target")
-    _reachable_state(v0, a0, vmax, amax, jmax)
+    C.reachable_state(v0, a0, vmax, amax, jmax, "plan")
 
     def move_input(start, v_start, a_start, sync_mode, min_dur):
         inp = ruckig.InputParameter(dofs)
@@ -218,25 +222,3 @@ def _inside(p: np.ndarray, lo: np.ndarray, hi: np.ndarray, what: str) -> None:
     if np.any(bad):
         k = int(np.argmax(bad))
         raise TrajectoryError(f"plan: {what} of DOF {k} ({p[k]:.6g}) is outside [{lo[k]:.6g}, {hi[k]:.6g}]")
-
-
-def _reachable_state(v0: np.ndarray, a0: np.ndarray, vmax, amax, jmax) -> None:
-    """Reject a current state from which the velocity/acceleration limits cannot hold.
-
-    With |jerk| <= j the acceleration a0 needs a0^2/(2 j) of velocity change to return to 0, so the velocity
-    inevitably passes v0 + a0 |a0| / (2 j); beyond +-max_velocity (or |a0| > max_acceleration) every trajectory
-    violates a limit (Ruckig would brake back into them), so :class:`TrajectoryError`.
-    """
-    rel = 1.0 + 1.0e-9
-    v_ext = v0 + a0 * np.abs(a0) / (2.0 * jmax)
-    for bad, what in (
-        (np.abs(a0) > amax * rel, "acceleration is beyond max_acceleration"),
-        (np.abs(v0) > vmax * rel, "velocity is beyond max_velocity"),
-        (np.abs(v_ext) > vmax * rel, "acceleration carries the velocity past max_velocity"),
-    ):
-        if np.any(bad):
-            k = int(np.argmax(bad))
-            raise TrajectoryError(
-                f"plan: the current {what} for DOF {k} (v = {v0[k]:.6g}, a = {a0[k]:.6g}): no trajectory "
-                "from this state respects the limits"
-            )

@@ -110,7 +110,8 @@ class OnlineSmoother:
     # ------------------------------------------------------------------------------------------------ state
     def reset(self, position, velocity=None, acceleration=None) -> None:
         """Restart from the given state (the target stays). Raises :class:`TrajectoryError` when the position
-        is outside the limits or the shortest stop from this state would cross one."""
+        is outside the limits, when the velocity/acceleration limits cannot hold from this state (see
+        ``plan``), or when the shortest stop from this state would cross a position limit."""
         n = self.dofs
         p = C.dof_vector(position, "position", n)
         v = C.dof_vector(velocity, "velocity", n, default=np.zeros(n))
@@ -120,6 +121,7 @@ class OnlineSmoother:
         if np.any(bad):
             k = int(np.argmax(bad))
             raise TrajectoryError(f"OnlineSmoother: position of DOF {k} ({p[k]:.6g}) is outside its limits")
+        C.reachable_state(v, a, self._vmax, self._amax, self._jmax, "OnlineSmoother")
         if self._bounded and (np.any(v != 0.0) or np.any(a != 0.0)):
             brake = C.calculate(self._brake_input(p, v, a), n, "OnlineSmoother (initial stop)")
             crossed = C.limit_violation(brake, self._lo, self._hi)
@@ -247,23 +249,47 @@ class OnlineSmoother:
         return C.ruckig_message(result)
 
     def _safe(self) -> bool:
+        """True when the trajectory Ruckig just computed stays within the position limits.
+
+        Per DOF, cheapest proof first:
+
+        1. from a state inside the limits Ruckig needs no brake pre-phase, so |v| <= max_velocity throughout,
+           and a DOF that starts at p and ends at pf after T seconds satisfies
+           p(t) <= min(p + vmax t, pf + vmax (T - t)) <= (p + pf + vmax T) / 2 (and the mirror bound below);
+        2. Ruckig's own ``position_extrema`` (C++): every value it reports is a point of the trajectory, so a
+           reported crossing is real; it misses only velocity roots inside constant-acceleration phases
+           (``j == 0``, pantor/ruckig#215), which :func:`_common.missed_extrema` adds: such a phase has a
+           linear velocity, so it has a root only where its boundary velocities change sign;
+        3. with a brake pre-phase (not expected from a state inside the limits), the full exact check
+           :func:`_common.dof_extrema`.
+        """
         if not self._bounded:
             return True
         traj = self._out.trajectory
-        # cheap proof first: with |v| <= max_velocity (a state inside the limits never needs a Ruckig brake
-        # pre-phase) a DOF moves at most max_velocity * duration from where the trajectory starts
         reach = traj.duration * 1.000001
         p = self._inp.current_position
         lo, hi, vmax = self._lo_list, self._hi_list, self._vmax_list
-        profiles = None
+        end = self._target if self._inp.control_interface == ruckig.ControlInterface.Position else None
+        extrema = profiles = None
         tol = C.POSITION_TOLERANCE
         for k in range(self.dofs):
-            span = vmax[k] * reach
-            if lo[k] <= p[k] - span and p[k] + span <= hi[k]:
+            if end is None:
+                mid, half = p[k], vmax[k] * reach
+            else:
+                mid, half = 0.5 * (p[k] + end[k]), 0.5 * vmax[k] * reach
+            if lo[k] <= mid - half and mid + half <= hi[k]:
                 continue
-            if profiles is None:
-                profiles = traj.profiles[0]
-            pmin, pmax = C.dof_extrema(profiles[k])
+            if extrema is None:
+                extrema, profiles = traj.position_extrema, traj.profiles[0]
+            e = extrema[k]
+            pmin, pmax = e.min, e.max
+            if pmin < lo[k] - tol or pmax > hi[k] + tol:
+                return False
+            profile = profiles[k]
+            if profile.brake.duration > 0.0:
+                pmin, pmax = C.dof_extrema(profile)
+            else:
+                pmin, pmax = C.missed_extrema(profile, pmin, pmax)
             if pmin < lo[k] - tol or pmax > hi[k] + tol:
                 return False
         return True

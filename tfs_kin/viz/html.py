@@ -97,6 +97,7 @@ def write_scene_html(
 ) -> Path:
     """Write a standalone HTML page showing ``robot`` at ``q`` (default ``robot.neutral()``) plus static extras.
 
+    ``robot`` may be None for a page of extras only.
     ``robot_placement`` (pin.SE3 or 4x4) places the robot's root in the scene (default identity). Returns the
     path written.
     """
@@ -150,7 +151,8 @@ def write_animation_html(
 ) -> Path:
     """Write a standalone HTML animation of ``robot`` following configurations ``qs`` (T, nq) at ``times`` (T,) s.
 
-    ``extras``: :class:`Points` / :class:`Segments` whose arrays are either static ((n, 3)) or carry one row per
+    ``robot`` may be None (extras only; ``qs`` is then ignored). ``extras``: :class:`Points` / :class:`Segments`
+    whose arrays are either static ((n, 3)) or carry one row per
     sample ((T, n, 3)). Frames are sampled at ``fps`` (lowered so the file holds at most ``max_frames`` frames)
     from t[0] to t[-1]; configurations between samples come from ``pin.interpolate``. Use the viewer's
     "Animations" panel to replay or scrub. Returns the path written; InputError for bad shapes, NaN or

@@ -116,6 +116,9 @@ class SteeringLimiter:
         if int(search_iterations) < 1:
             raise InputError("search_iterations must be >= 1")
         self.search_iterations = int(search_iterations)
+        #: fraction of the steer- and drive-acceleration budgets left unused when heading for a new target, so
+        #: that continuing this tick's motion next tick stays feasible (its curvature needs some slack)
+        self.search_margin = 0.25
         self._inv_dt = 1.0 / self.dt
         self._half_acc_dt = 0.5 * self.max_steer_accel * self.dt
         self._inv_acc_dt = 1.0 / (self.max_steer_accel * self.dt)
@@ -168,7 +171,7 @@ class SteeringLimiter:
         return self._stopping
 
     # ------------------------------------------------------------------ evaluation of one candidate twist
-    def _eval(self, vx: float, vy: float, wz: float):
+    def _eval(self, vx: float, vy: float, wz: float, margin: float = 0.0):
         """Commands for the twist *direction* (vx, vy, wz) of the origin, scaled for the drive limits.
 
         Headings depend only on the direction of a twist, speeds scale with its magnitude, so the candidate is
@@ -183,11 +186,11 @@ class SteeringLimiter:
         scaled signed speeds (m/s).
         """
         b_old, s_old, w_old, goal = self._b, self._s, self._w, self._goal
-        k_rate, k_acc = self._k_rate, self._k_acc
+        k_rate, k_acc = self._k_rate, self._k_acc / (1.0 - margin)
         zero = self.zero_speed
         dt, inv_dt = self.dt, self._inv_dt
         half, two_a, inv_acc_dt = self._half_acc_dt, 2.0 * self.max_steer_accel, self._inv_acc_dt
-        acc = self.max_drive_accel * dt
+        acc = self.max_drive_accel * dt * (1.0 - margin)
         wmax, amax = self.max_steer_rate, self.max_steer_accel
         vmax = self.max_drive_speed
         g_rate = g_soft = g_env = -_INF
@@ -195,7 +198,7 @@ class SteeringLimiter:
         nb = []
         ns = []
         us = [(vx - wz * y, vy + wz * x) for x, y in self._xy]
-        zero = max(self.zero_speed, self.zero_rel * max(abs(ux) + abs(uy) for ux, uy in us))
+        zero = self.zero_rel * max(abs(ux) + abs(uy) for ux, uy in us)
         for i, (ux, uy) in enumerate(us):
             r = math.hypot(ux, uy)
             b0 = b_old[i]
@@ -273,6 +276,8 @@ class SteeringLimiter:
             peak = max(abs(v) for v in ns)
             g_drive = (k_lo - k_hi) * peak / (2.0 * acc) if peak > 0.0 else 1.0
             g_drive = min(max(g_drive, 1e-12), 1e12)
+        if k * max(abs(v) for v in ns) <= self.zero_speed and k_lo <= 0.0:
+            k = 0.0  # a twist this small is the standstill (every heading free, all speeds exactly 0)
         if k != 1.0:
             ns = [k * v for v in ns]
         return g_rate, g_soft, g_env, g_drive, k, nb, ns
@@ -288,11 +293,12 @@ class SteeringLimiter:
         """Largest s in [0, 1] such that the direction p + s (t - p) keeps the steer rate and the drive limits and
         steer-acceleration / envelope excesses within ``budget`` (given that p does): false position on the
         excess, then the best feasible iterate. Returns the realised twist (scaled), heading steps and speeds."""
-        b_acc, b_env = budget
+        b_acc, b_env, b_drive = budget
+        margin = self.search_margin if budget == (0.0, 0.0, 0.0) else 0.0
 
         def score(c):
-            gr, ga, ge, gd, k, nb, ns = self._eval(c[0], c[1], c[2])
-            return max(gr, gd, ga - b_acc, ge - b_env), k, nb, ns
+            gr, ga, ge, gd, k, nb, ns = self._eval(c[0], c[1], c[2], margin)
+            return max(gr, gd - b_drive, ga - b_acc, ge - b_env), k, nb, ns
 
         g_t, k, nb, ns = score(t)
         if g_t <= 0.0:
@@ -301,7 +307,7 @@ class SteeringLimiter:
             g_p, k, best_b, best_s = score(p)
         else:
             gr, ga, ge, gd, k, best_b, best_s = p_eval
-            g_p = max(gr, gd, ga - b_acc, ge - b_env)
+            g_p = max(gr, gd - b_drive, ga - b_acc, ge - b_env)
         best = (k * p[0], k * p[1], k * p[2])
         lo, hi, g_lo, g_hi = 0.0, 1.0, g_p, g_t
         dx, dy, dw = t[0] - p[0], t[1] - p[1], t[2] - p[2]
@@ -447,9 +453,11 @@ class SteeringLimiter:
         b = self._b
         w = self._w
         excess = -_INF
+        k_dacc = self._k_dacc
+        s_old = self._s
         for i in range(self.n):
             d = nb[i]
-            e = abs(d - w[i] * dt) * k_acc - 1.0
+            e = max(abs(d - w[i] * dt) * k_acc, abs(ns[i] - s_old[i]) * k_dacc) - 1.0
             if e > excess:
                 excess = e
             w[i] = d * inv_dt
@@ -489,9 +497,14 @@ class SteeringLimiter:
         ]
         base = self._continuation()
         ev = self._eval(*base)
-        if max(ev[0], ev[3]) > 0.0:
-            base, ev = self._xi, self._hold()
-        budget = (max(ev[1], 0.0), max(ev[2], 0.0))
+        if ev[0] > 0.0 or ev[3] > 0.0:
+            # continuing breaks the steer rate or no drive scale fits every wheel: a genuine conflict between
+            # the limits (the drive speeds cannot follow the steering). Take the smaller normalised excess:
+            # hold (stops the steer rates: steer acceleration) or continue (least drive-acceleration excess).
+            hv = self._hold()
+            if ev[0] > 0.0 or hv[1] <= ev[3]:
+                base, ev = self._xi, hv
+        budget = (max(ev[1], 0.0), max(ev[2], 0.0), max(ev[3], 0.0))
         # when no continuation keeps the steer acceleration (budget > 0) this is the least excess found, and the
         # search then makes as much progress as that excess allows; _commit counts it in fallback_ticks
         new, nb, ns = self._search(base, t, budget, ev)

@@ -30,7 +30,8 @@ NZ = 5
 class Layout:
     """Indices of the TFS model used by the tracker.
 
-    ``root_q`` is the first configuration index of the planar root (x, y, cos yaw, sin yaw), ``u_cols`` (7,) are the velocity indices (``idx_v``) of the decision variables, ``axis_q`` (4,) the
+    ``root_q`` is the first configuration index of the planar root (x, y, cos yaw, sin yaw), ``u_cols``
+    (7,) are the velocity indices (``idx_v``) of the decision variables, ``axis_q`` (4,) the
     configuration indices of rx, lx, rz, lz, ``steer_q``/``steer_v``/``drive_v`` those of the MIWD joints
     (continuous joints: q holds (cos, sin)).
     """

@@ -43,7 +43,7 @@ class DaqpBackend:
         self._n = n
         self.primal_tol = primal_tol
 
-    def solve(self, H, g, lo, hi, h, Hinv=None):
+    def solve(self, H, g, lo, hi, h):
         n = self._n
         self._bu[:n] = hi
         self._bu[n:] = h
@@ -60,8 +60,8 @@ class KktBackend(DaqpBackend):
 
     name = "kkt"
 
-    def solve(self, H, g, lo, hi, h, Hinv=None):
-        z = -(Hinv @ g) if Hinv is not None else np.linalg.solve(H, -g)
+    def solve(self, H, g, lo, hi, h):
+        z = np.linalg.solve(H, -g)
         if (z >= lo).all() and (z <= hi).all() and (self.G @ z <= h).all():
             return z, True
         return super().solve(H, g, lo, hi, h)
@@ -115,7 +115,7 @@ class OsqpBackend:
             max_iter=20000,
         )
 
-    def solve(self, H, g, lo, hi, h, Hinv=None):
+    def solve(self, H, g, lo, hi, h):
         n = self._n
         self._l[:n] = lo
         self._u[:n] = hi
@@ -130,7 +130,7 @@ class OsqpBackend:
                 self._last_px = px
             else:
                 self._prob.update(q=g, l=self._l, u=self._u)
-        res = self._prob.solve()
+        res = self._prob.solve(raise_error=False)
         return res.x, res.info.status_val == 1
 
 
@@ -148,9 +148,11 @@ class QpsolversBackend:
         self.G = np.asarray(g_rows, dtype=float)
         self.solver = solver
         self.name = f"qpsolvers:{solver}"
-        self._opts = {"osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": False}}.get(solver, {})
+        tight = {"eps_abs": 1e-10, "eps_rel": 0.0}
+        self._opts = {"osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": False, "max_iter": 20000},
+                      "proxqp": tight}.get(solver, {})
 
-    def solve(self, H, g, lo, hi, h, Hinv=None):
+    def solve(self, H, g, lo, hi, h):
         x = self._qp(H, g, G=self.G, h=h, lb=lo, ub=hi, solver=self.solver, **self._opts)
         if x is None:
             return np.zeros(len(g)), False

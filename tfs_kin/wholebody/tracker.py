@@ -23,7 +23,6 @@ from ..errors import InputError
 from ..params import GEOMETRY, LIMITS, WHEEL, AxisLimits
 from ..validation import finite_scalar
 from .constraints import Alignment, AxisBoxLimits, PlatformLimits, Steering
-from .constraints.steering import wheel_joint_velocities
 from .context import TickContext
 from .layout import NU, NZ, Layout
 from .solvers import DaqpBackend, make_backend
@@ -212,11 +211,9 @@ class WholeBodyTracker:
         self._fills = [(t.fill, self._A[sl], self._b[sl]) for t, sl in self._slices]
         var = [np.arange(sl.start, sl.stop) for t, sl in self._slices if not t.constant_rows]
         self._var_rows = np.concatenate(var) if var else np.zeros(0, dtype=int)
-        self._var_bytes = b""
-        self._AN = None
-        self._ANt_neg = None
+        self._AN = np.zeros((n_rows, NZ))
+        self._Hbuf = np.zeros((NZ, NZ))
         self._H = None
-        self._Hinv = None
         self._q_shape = (lay.nq,)
         # general rows G t <= h: h = h0 + S (G p), S selecting the acceleration rows
         n_w = len(self.platform_limits.wheel_xy)
@@ -285,17 +282,16 @@ class WholeBodyTracker:
             raise InputError(f"WholeBodyTracker.step: {name} must be 3 numbers, got {value!r}") from None
 
     def _update_hessian(self) -> None:
-        """H = (A N)^T (A N) + eps I and its inverse, recomputed only when the task rows change."""
-        A = self._A
-        self._var_bytes = A[self._var_rows].tobytes()
-        self._AN = A @ self._N
-        self._ANt_neg = np.ascontiguousarray(-self._AN.T)
-        self._H = np.ascontiguousarray(self._AN.T @ self._AN + self._reg)
-        self._Hinv = np.linalg.inv(self._H)
-        # from now on constant-row tasks only refresh b
-        self._fills = [
-            (t.fill, None if t.constant_rows else self._A[sl], self._b[sl]) for t, sl in self._slices
-        ]
+        """H = (A N)^T (A N) + eps I (every tick when a task's rows depend on the state, else once)."""
+        if self._H is None:
+            # from now on constant-row tasks only refresh b
+            self._fills = [
+                (t.fill, None if t.constant_rows else self._A[sl], self._b[sl]) for t, sl in self._slices
+            ]
+        AN = np.dot(self._A, self._N, out=self._AN)
+        H = np.dot(AN.T, AN, out=self._Hbuf)
+        H += self._reg
+        self._H = H
 
     def step(self, q, joint_target, torso, joint_velocity=None, torso_velocity=None) -> np.ndarray:
         """One control tick: the velocity (nv,) to apply for ``dt`` (``pin.integrate(model, q, v * dt)``).
@@ -332,7 +328,7 @@ class WholeBodyTracker:
                 f"each, got {joint_target!r}, {torso!r}, {joint_velocity!r}, {torso_velocity!r}"
             ) from None
         if not math.isfinite(sum(tgt) + sum(tor) + sum(tv) + sum(wv) + q.sum()):
-            named = zip(("joint_target", "torso", "joint_velocity", "torso_velocity"), (tgt, tor, tv, wv))
+            named = zip(("joint_target", "torso", "joint_velocity", "torso_velocity"), (tgt, tor, tv, wv), strict=True)
             bad = [n for n, val in named if not all(map(math.isfinite, val))]
             raise InputError(f"WholeBodyTracker.step: NaN or infinite values in {', '.join(bad) or 'q'}")
         r = lay.root_q
@@ -357,7 +353,7 @@ class WholeBodyTracker:
         # --- cost: sum ||A u - b||^2 with u = N z + u0 -------------------------------------------------
         for fill, a_rows, b_rows in self._fills:
             fill(ctx, a_rows, b_rows)
-        if self._H is None or self._A[self._var_rows].tobytes() != self._var_bytes:
+        if self._H is None or self._var_rows.size:
             self._update_hessian()
         H, AN, b = self._H, self._AN, self._b
         dx, dz = (qa[1] - qa[0]) / dt, (qa[3] - qa[2]) / dt  # alignment drift velocities (b_eq)
@@ -380,9 +376,9 @@ class WholeBodyTracker:
             zl_v = max(alo[2] - 0.5 * dz, alo[3] + 0.5 * dz)
             zh_v = min(ahi[2] - 0.5 * dz, ahi[3] + 0.5 * dz)
             if zl_h > zh_h or zl_v > zh_v:
-                # relax the drift correction to the closest value the limits allow (see docs)
-                dx = min(max(dx, alo[0] - ahi[1]), ahi[0] - alo[1])
-                dz = min(max(dz, alo[2] - ahi[3]), ahi[2] - alo[3])
+                # relax the drift correction: close the gap along a braking curve, within the limits (docs)
+                dx = self._relaxed_drift(dx, qa[1] - qa[0], alo[0] - ahi[1], ahi[0] - alo[1], 0)
+                dz = self._relaxed_drift(dz, qa[3] - qa[2], alo[2] - ahi[3], ahi[2] - alo[3], 2)
                 zl_h = max(alo[0] - 0.5 * dx, alo[1] + 0.5 * dx)
                 zh_h = min(ahi[0] - 0.5 * dx, ahi[1] + 0.5 * dx)
                 zl_v = max(alo[2] - 0.5 * dz, alo[3] + 0.5 * dz)
@@ -399,12 +395,12 @@ class WholeBodyTracker:
                 u0 = np.array([0.0, 0.0, 0.0, 0.5 * dx, -0.5 * dx, 0.5 * dz, -0.5 * dz])
                 g = AN.T @ (self._A @ u0 - b)
             else:
-                g = self._ANt_neg @ b
+                g = -(AN.T @ b)
             h = self._h
             np.dot(self._G3, u_prev[:3], out=h)
             h *= self._acc_mask
             h += self._h0
-            z, ok = self.backend.solve(H, g, zlo, zhi, h, self._Hinv)
+            z, ok = self.backend.solve(H, g, zlo, zhi, h)
             if not ok and self._rescue is not self.backend:
                 z, ok = self._rescue.solve(H, g, zlo, zhi, h)
                 mode, message = "relaxed", f"{self.backend.name} failed; solved by daqp"
@@ -461,6 +457,18 @@ class WholeBodyTracker:
         if not reachable:
             self.counts["unreachable"] += 1
         return v
+
+    def _relaxed_drift(self, d_exact: float, gap: float, d_lo: float, d_hi: float, i: int) -> float:
+        """Relative velocity v_r - v_l that closes ``gap`` = q_l - q_r without overshoot: the exact one-tick
+        correction when the limits allow it, else the discrete braking curve
+        ``sign(gap) (sqrt((a dt)^2 + 2 a |gap|) - a dt)`` (a: the pair's relative acceleration), clipped to
+        the relative velocities [d_lo, d_hi] the axis boxes allow."""
+        if d_lo <= d_exact <= d_hi:
+            return d_exact
+        a = self.axis_limits._a[i] + self.axis_limits._a[i + 1]
+        adt = a * self.dt
+        d = math.copysign(math.sqrt(adt * adt + 2.0 * a * abs(gap)) - adt, gap)
+        return min(max(d, d_lo), d_hi)
 
     def _solve_axes(self, H, g, z, twist) -> tuple[float, float]:
         """Axis part [v_h, v_v] of the QP with the platform twist fixed to ``twist`` (box-constrained, DAQP)."""

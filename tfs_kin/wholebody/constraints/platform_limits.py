@@ -5,7 +5,8 @@ Over the platform part ``t = [vx, vy, wz]`` of the decision (base frame), with t
 * twist speed: ``|wz| <= w_max`` and ``(vx, vy)`` inside the octagon inscribed in the circle of radius
   ``v_max`` (vertices on the base axes), i.e. ``n_k . (vx, vy) <= v_max cos(pi/8)`` for the face normals
   ``n_k = (cos(pi/8 + k pi/4), sin(pi/8 + k pi/4))``, k = 0..7 -- an inner polygon, so the norm limit holds.
-* acceleration implied by drive saturation: when a platform channel model is given, the channel ``x'' + b x' = C u`` with ``|u| <= u_sat``
+* acceleration implied by drive saturation: when a platform channel model is given, the channel
+  ``x'' + b x' = C u`` with ``|u| <= u_sat``
   (params.PLATFORM_IDENTIFIED, Section 5.1) can accelerate a component moving at ``p_j`` by
   ``C u_sat - b p_j`` at most and decelerate it by ``C u_sat + b p_j``; with the planning limit ``a_plan``:
 

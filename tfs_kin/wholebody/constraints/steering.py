@@ -10,8 +10,6 @@ the alignment equalities and axis limits still hold).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ...errors import ModelError
@@ -50,16 +48,3 @@ class Steering:
             return None, twist
         states, achieved = self.limiter.step((float(twist[0]), float(twist[1]), float(twist[2])))
         return states, np.asarray(achieved, dtype=float)
-
-
-def wheel_joint_velocities(states, q, steer_q, dt: float, radius_m: float):
-    """(steer rates rad/s, drive rates rad/s) that take the continuous joints in q to the commanded states.
-
-    Steer: wrap(angle_cmd - angle(q)) / dt, with angle(q) = atan2(sin, cos) of the continuous joint; drive:
-    speed / wheel radius (positive drive rotation rolls the wheel along its steer heading).
-    """
-    angles = np.asarray(states.angles, dtype=float)
-    speeds = np.asarray(states.speeds, dtype=float)
-    now = np.arctan2(q[steer_q + 1], q[steer_q])
-    diff = np.remainder(angles - now + math.pi, 2.0 * math.pi) - math.pi
-    return diff / dt, speeds / radius_m

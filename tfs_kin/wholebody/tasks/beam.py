@@ -6,10 +6,13 @@ f in {xray_source, xray_detector} with origin ``p_f`` and linear Jacobian ``J_f`
 the decision variables), and the joint target ``p_t`` moving at ``v_t``:
 
     r_f = E (p_f - p_t),   E = [e1^T; e3^T]            (image-plane offset, m)
-    E J_f u  =  E v_t  -  k r_f                         (k = gain, 1/s; alpha = k dt <= 1 per tick)
+    dr_f/dt = E (J_f u - v_t) + [wz e2^T (p_f - p_t); 0]   (e2 = (-sin yaw, cos yaw, 0): the plane turns)
+    (E J_f + [e2^T (p_f - p_t) in the wz column; 0]) u  =  E v_t  -  k r_f      (k = gain, 1/s)
 
-i.e. the frame aims at the predicted target ``p_t + v_t dt`` and removes the fraction alpha of the present
-offset each tick: r(t + dt) = (1 - alpha) r(t) for a target moving at constant velocity (no lag).
+i.e. the frame aims at the predicted target ``p_t + v_t dt`` and removes the fraction alpha = k dt of the
+present offset each tick: r(t + dt) = (1 - alpha) r(t) for a target moving at constant velocity (no lag). The
+turning term matters: source and detector sit +-0.45 m along the beam from the target, so without it a
+turning platform would see the two frames' rows conflict (the alignment equalities forbid satisfying both).
 """
 
 from __future__ import annotations
@@ -43,11 +46,14 @@ class BeamTask:
         e[1, 2] = sw
         np.dot(e, ctx.J_source, out=a_out[0:2])
         np.dot(e, ctx.J_detector, out=a_out[2:4])
-        alpha = min(self.gain * ctx.dt, 1.0) / ctx.dt
         tx, ty, tz = ctx.target
+        ps, pd = ctx.p_source, ctx.p_detector
+        # the image plane turns with the platform: d e1/dt = wz e2, so d r_x/dt gains wz e2^T (p_f - p_t)
+        a_out[0, 2] += sw * (-s * (ps[0] - tx) + c * (ps[1] - ty))
+        a_out[2, 2] += sw * (-s * (pd[0] - tx) + c * (pd[1] - ty))
+        alpha = min(self.gain * ctx.dt, 1.0) / ctx.dt
         vtx, vty, vtz = ctx.target_velocity
         ff_x = c * vtx + s * vty
-        ps, pd = ctx.p_source, ctx.p_detector
         b_out[0] = sw * (ff_x - alpha * (c * (ps[0] - tx) + s * (ps[1] - ty)))
         b_out[1] = sw * (vtz - alpha * (ps[2] - tz))
         b_out[2] = sw * (ff_x - alpha * (c * (pd[0] - tx) + s * (pd[1] - ty)))

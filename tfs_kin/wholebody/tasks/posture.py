@@ -15,7 +15,7 @@ from ...errors import InputError
 
 
 class PostureTask:
-    """Axes toward mid-travel. ``mid_m`` (4,) rx, lx, rz, lz; ``weight_horizontal``/``weight_vertical``; ``gain`` 1/s."""
+    """Axes toward mid-travel: ``mid_m`` (4,) for rx, lx, rz, lz (m), weights per pair, ``gain`` (1/s)."""
 
     #: True when the rows A do not depend on the state (the tracker writes them once)
     constant_rows = True

@@ -1,0 +1,61 @@
+"""``tfs-kin linear``: the seed's straight-line experiments (platform, axes, coupling, decoupling, alignment).
+
+    tfs-kin linear --activity gait --scheme inverted [--params walk-calibrated] [--experiment tito]
+                   [--horizontal bidirectional] [--json out.json] [--plot out.png]
+
+Prints the section-9 metrics as a table beside the seed's figure for the experiment; ``--json`` writes the
+``tfs-kin/1`` schema (inputs name the parameter set, scheme, motion source and loop rates).
+"""
+
+from __future__ import annotations
+
+from ..dynamics.channels import HORIZONTAL_MODELS, PARAM_SETS
+from ..errors import InputError
+
+
+def register(subparsers) -> None:
+    from ..studies.linear import ACTIVITIES, EXPERIMENTS, SCHEMES
+
+    p = subparsers.add_parser("linear", help="linear-motion dynamics: the seed's coupling/decoupling experiments")
+    p.add_argument("--activity", choices=ACTIVITIES, default="gait", help="input motion (default: gait)")
+    p.add_argument("--scheme", choices=SCHEMES, default="coupled", help="decoupling scheme (default: coupled)")
+    p.add_argument("--params", choices=PARAM_SETS, default="identified", help="platform parameter set")
+    p.add_argument("--experiment", choices=EXPERIMENTS, default=None,
+                   help="which channels run (default: mimo for gait, vertical for stairs/chair/squat, "
+                        "platform for platform-walk, alignment for virtual-step)")  # fmt: skip
+    p.add_argument("--horizontal", choices=HORIZONTAL_MODELS, default="simple", help="horizontal plant friction")
+    p.add_argument("--alignment", choices=("sensor", "master-slave"), default="sensor", help="axis alignment")
+    p.add_argument("--height-in", type=float, default=66.0, help="subject stature, inches (default 66)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the synthetic motion and sensor noise")
+    p.add_argument("--noise-mm", type=float, default=0.0, help="std of the sensor noise per sample, mm")
+    p.add_argument("--quantization-um", type=float, default=0.0, help="encoder resolution, micrometres")
+    p.add_argument("--json", metavar="PATH", help="write the result (schema tfs-kin/1)")
+    p.add_argument("--plot", metavar="PATH.png", help="write error and effort plots (matplotlib PNG)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..report import format_table, write_json
+    from ..studies import linear
+
+    if args.noise_mm < 0 or args.quantization_um < 0:
+        raise InputError("--noise-mm and --quantization-um must be >= 0")
+    opts = dict(
+        experiment=args.experiment, horizontal=args.horizontal, height_in=args.height_in, seed=args.seed,
+        alignment_kind=args.alignment, noise_std_m=args.noise_mm * 1e-3, quantization_m=args.quantization_um * 1e-6,
+    )  # fmt: skip
+    result = linear.run(args.activity, args.scheme, args.params, **opts)
+    inp = result.inputs
+    title = (f"tfs-kin linear: {inp['experiment']} / {inp['activity']} / scheme={inp['scheme']} / "
+             f"params={inp['params']} ({inp['motion']})")  # fmt: skip
+    print(format_table(result.metrics, title))
+    seed = result.extra.get("seed_figures")
+    if seed:
+        print(format_table(seed, "seed figures for comparison"))
+    if args.json:
+        write_json(result, args.json)
+    if args.plot:
+        res, _, experiment = linear.simulate(args.activity, args.scheme, args.params, **opts)
+        path = linear.plot_result(res, args.plot, title=title)
+        print(f"plot: {path}")
+    return 0
