@@ -2,8 +2,8 @@
 
 Run:  .venv/bin/python benchmarks/bench_wholebody.py [--ticks N]
 
-Scenario: a curvilinear walk (torso at 1.2 m/s turning at 0.1 rad/s) with the knee swinging +-0.15 m along
-the walking direction and +-0.05 m vertically at 1 Hz. The states q_k and targets of one closed-loop rollout
+Scenario: the subject speeds up to 1.2 m/s walking straight, then turns into a curve (0.1 rad/s), the knee
+swinging +-0.15 m along the walking direction and +-0.05 m vertically at 1 Hz. The states q_k and targets of one closed-loop rollout
 (default tracker) are replayed for every contender, so all solve the same problems on the same model.
 
 Our tick = inputs + kinematics + Jacobians + QP assembly + solve + wheels (SteeringLimiter) + output.
@@ -37,34 +37,31 @@ def scenario(tfs, ticks: int):
     """Closed-loop rollout with the default tracker: states, targets and feed-forward of every tick."""
     trk = WholeBodyTracker(tfs, dt=DT)
     q = tfs.neutral()
-    torso0 = np.array(trk.nominal_torso(q))
+    torso = np.array(trk.nominal_torso(q))
     pin.framesForwardKinematics(tfs.model, tfs.data, q)
-    beam = tfs.data.oMf[tfs.frame_id("beam_center")].translation.copy()
-    offset = beam - np.r_[torso0[:2], 0.0]
-    speed, yaw_rate = 1.2, 0.1
+    offset = tfs.data.oMf[tfs.frame_id("beam_center")].translation - np.r_[torso[:2], 0.0]
+    speed, yaw_rate, t_ramp, t_turn = 1.2, 0.1, 1.5, 2.0
+    omega = 2.0 * math.pi  # 1 Hz knee swing
     rows = []
     for k in range(ticks):
         t = k * DT
-        ramp = min(t / 1.5, 1.0)  # the subject speeds up over 1.5 s
-        s_along = speed * (t * ramp if t < 1.5 else t - 0.75)
-        yaw = torso0[2] + yaw_rate * t
-        v_along = speed * ramp
-        torso = np.array([torso0[0] + s_along * math.cos(yaw), torso0[1] + s_along * math.sin(yaw), yaw])
-        tvel = np.array([v_along * math.cos(yaw), v_along * math.sin(yaw), yaw_rate])
-        c, s = math.cos(yaw), math.sin(yaw)
-        swing = 0.15 * math.sin(2 * math.pi * t)
-        dswing = 0.15 * 2 * math.pi * math.cos(2 * math.pi * t)
-        bob = 0.05 * math.sin(2 * math.pi * t)
-        dbob = 0.05 * 2 * math.pi * math.cos(2 * math.pi * t)
-        lx, ly = offset[0] + swing, offset[1]
+        v_along = speed * min(t / t_ramp, 1.0)  # speeds up over 1.5 s walking straight,
+        w = yaw_rate * min(max(t - t_turn, 0.0), 1.0)  # then turns into a curve (rate ramps in over 1 s)
+        c, s = math.cos(torso[2]), math.sin(torso[2])
+        tvel = np.array([v_along * c, v_along * s, w])
+        # knee in the torso frame: offset + swing along the walking direction, vertical bob
+        # (the swing grows with the walking speed, as in gait; its rate of growth is neglected below)
+        amp = v_along / speed
+        lx, ly = offset[0] + amp * 0.15 * math.sin(omega * t), offset[1]
+        dlx = amp * 0.15 * omega * math.cos(omega * t)
+        bob, dbob = amp * 0.05 * math.sin(omega * t), amp * 0.05 * omega * math.cos(omega * t)
         joint = np.array([torso[0] + c * lx - s * ly, torso[1] + s * lx + c * ly, offset[2] + bob])
-        jvel = np.array(
-            [tvel[0] + c * dswing - yaw_rate * (s * lx + c * ly), tvel[1] + s * dswing + yaw_rate * (c * lx - s * ly), dbob]
-        )
+        jvel = np.array([tvel[0] + c * dlx - w * (s * lx + c * ly), tvel[1] + s * dlx + w * (c * lx - s * ly), dbob])
         v = trk.step(q, joint, torso, jvel, tvel)
-        rows.append((q.copy(), joint, torso, jvel, tvel, v.copy()))
+        rows.append((q.copy(), joint, torso.copy(), jvel, tvel, v.copy()))
         q = pin.integrate(tfs.model, q, v * DT)
-    return rows
+        torso = torso + tvel * DT
+    return rows, trk.report()
 
 
 def time_ours(tfs, rows, solver: str):
@@ -133,12 +130,13 @@ def time_pink(tfs, rows, solver: str, **solver_kwargs):
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--ticks", type=int, default=3000)
+    parser.add_argument("--ticks", type=int, default=4000)
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     tfs = tk.load_tfs()
-    rows = scenario(tfs, args.ticks)
-    print(f"whole-body tick, {args.ticks} ticks of a curvilinear walk with a swinging knee (medians, us)")
+    rows, counts = scenario(tfs, args.ticks)
+    print(f"whole-body tick, {args.ticks} ticks of a walk into a curve with a swinging knee (medians, us)")
+    print(f"scenario ticks by tracker status: {counts}")
     res = {}
     for name in ("kkt", "daqp", "osqp"):
         res[f"ours/{name}"] = time_ours(tfs, rows, name)

@@ -27,7 +27,8 @@ def test_fit_percent_is_matlab_compare():
     assert fit_percent(y, y) == pytest.approx(100.0)
     assert fit_percent(y, np.full_like(y, y.mean())) == pytest.approx(0.0)
     yhat = y + 0.1
-    assert fit_percent(y, yhat) == pytest.approx(100 * (1 - np.linalg.norm(0.1 * np.ones(200)) / np.linalg.norm(y - y.mean())))
+    expected = 100 * (1 - np.linalg.norm(0.1 * np.ones(200)) / np.linalg.norm(y - y.mean()))
+    assert fit_percent(y, yhat) == pytest.approx(expected)
     rep = fit_report(y * 1e-3, yhat * 1e-3)
     assert rep["loss_mm2"] == pytest.approx(0.01) and rep["max_deviation_mm"] == pytest.approx(0.1)
     with pytest.raises(tk.InputError):
@@ -145,3 +146,23 @@ def test_multibody_model_equals_equations_of_motion(tfs):
     g_mb = transfer_matrix(list(CHANNELS), params).scaled(1e3)
     assert np.allclose(g_id.entry("platform", "platform")[0][0], g_mb.entry("platform", "platform")[0][0])
     assert not np.allclose(g_id.entry("rx", "rx")[0], g_mb.entry("rx", "rx")[0], rtol=1e-3)
+
+
+def test_identify_from_csv_and_cli(tmp_path, capsys):
+    from tfs_kin.cli.main import main
+
+    truth = {"c": 2.335, "b": 4.14}
+    u = pulse_input(T, 1.5, 0.375)
+    x = simulate_channel(T, u, truth)
+    path = tmp_path / "rec.csv"
+    path.write_text("t,u,x\n" + "\n".join(f"{a:.6f},{b:.6f},{c:.9f}" for a, b, c in zip(T, u, x, strict=True)))
+    assert main(["linear", "--identify", str(path), "--json", str(tmp_path / "id.json")]) == 0
+    assert "fit_percent" in capsys.readouterr().out
+    import json
+
+    data = json.loads((tmp_path / "id.json").read_text())
+    assert data["metrics"]["param.c"] == pytest.approx(2335.0, rel=0.01)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,u,x\n0,1,2\n0.001,oops,3\n")
+    assert main(["linear", "--identify", str(bad)]) == 2
+    assert "bad.csv:3" in capsys.readouterr().err

@@ -115,15 +115,29 @@ def test_damped_pinv_is_damped_least_squares():
 
 
 def test_compiled_step_uses_the_same_rule():
+    """The tracker's compiled step (Jacobi SVD) == svd_pinv (LAPACK) on 400 seeded spectra, 5 and 6 rows."""
     rng = np.random.default_rng(5)
-    big = np.full(7, 1e9)
-    for s in ([1.0, 0.5, 0.2, 0.1, 0.05, 0.01], [1.0, 0.5, 0.2, 0.1, 1 / 320, 1 / 500]):
-        J, _, _ = _build(s, rng)
+    for k in range(400):
+        m, n = (6, 7) if k % 2 else (5, 9)
+        big = np.full(n, 1e9)
+        s = np.sort(10.0 ** rng.uniform(-4, 0.5, size=m))[::-1]
+        if np.any(np.abs(s[0] / s - 300.0) < 1e-3):
+            continue
+        J, _, _ = _build(s, rng, m, n)
         e = rng.normal(size=6)
-        dq, dq_ns, dropped, ratio = limited_step(J, e, np.eye(3), -1, 1.0, np.zeros(7), False, -big, big,
-                                                 300.0, 0.0, 0.03)
-        assert np.allclose(dq, svd_pinv(J) @ e, atol=1e-8)
-        assert dropped == sum(1 for v in s if s[0] / v > 300.0)
+        J6 = np.zeros((6, n))
+        J6[:m] = J
+        axis = -1 if m == 6 else 2  # with the free axis z and R = I the task keeps rows x, y of the rotation
+        if m == 5:
+            J6[3:5] = J[3:5]
+            J6[5] = rng.normal(size=n)
+        dq, dq_ns, dropped, ratio = limited_step(
+            J6, e, np.eye(3), axis, 1.0, np.zeros(n), False, -big, big, 300.0, 0.0, 0.03
+        )
+        task_e = e if m == 6 else e[:5]
+        want = svd_pinv(J) @ task_e
+        assert np.allclose(dq, want, rtol=1e-7, atol=1e-9 * max(1.0, np.abs(want).max()))
+        assert dropped == int(np.sum(s[0] / s > 300.0))
         assert ratio == pytest.approx(s[0] / s[-1], rel=1e-6)
 
 

@@ -13,9 +13,10 @@ from hypothesis import strategies as st
 
 import tfs_kin as tk
 from tfs_kin.trajectories import plan
+from tfs_kin.trajectories._common import POSITION_TOLERANCE
 
 REL = 1e-9  # relative tolerance on velocity/acceleration/jerk limits (Ruckig's closed-form rounding)
-POS_TOL = 1e-9  # m / rad, the library's position tolerance
+POS_TOL = POSITION_TOLERANCE  # m / rad: 1e-8, Ruckig's own position precision
 
 
 def bare_ruckig(p0, pf, vmax, amax, jmax, v0=None, a0=None, sync=ruckig.Synchronization.Time):
@@ -32,18 +33,38 @@ def bare_ruckig(p0, pf, vmax, amax, jmax, v0=None, a0=None, sync=ruckig.Synchron
     return traj
 
 
-def bare_stop_extrema(p0, v0, a0, vmax, amax, jmax):
-    """Position extrema of the shortest stop, computed with bare Ruckig (independent of the library)."""
-    n = len(p0)
-    inp = ruckig.InputParameter(n)
-    inp.control_interface = ruckig.ControlInterface.Velocity
-    inp.synchronization = ruckig.Synchronization.No
-    inp.current_position, inp.current_velocity, inp.current_acceleration = list(p0), list(v0), list(a0)
-    inp.max_velocity, inp.max_acceleration, inp.max_jerk = list(vmax), list(amax), list(jmax)
-    traj = ruckig.Trajectory(n)
-    ruckig.Ruckig(n).calculate(inp, traj)
-    ext = traj.position_extrema
-    return np.array([e.min for e in ext]), np.array([e.max for e in ext])
+def bang_bang_peak(p0, v0, a0, amax, jmax):
+    """Lower bound on the highest position of ANY trajectory from (p0, v0, a0) with |a| <= amax, |j| <= jmax.
+
+    Every admissible trajectory has a(t) >= max(a0 - j t, -amax) =: a_bb(t), hence v >= v_bb and p >= p_bb for
+    all t, so its maximum is at least max_t p_bb(t) -- computed here in closed form (independent of Ruckig).
+    """
+    t1 = (a0 + amax) / jmax  # jerk -j until a = -amax
+
+    def p1(t):
+        return p0 + v0 * t + a0 * t**2 / 2 - jmax * t**3 / 6
+
+    candidates = [p0]
+    disc = a0**2 + 2 * jmax * v0  # roots of v0 + a0 t - j t^2 / 2 = 0
+    if disc >= 0:
+        for t in ((a0 - math.sqrt(disc)) / jmax, (a0 + math.sqrt(disc)) / jmax):
+            if 0 <= t <= t1:
+                candidates.append(p1(t))
+    v1 = v0 + a0 * t1 - jmax * t1**2 / 2
+    candidates.append(p1(t1))
+    if v1 > 0:
+        candidates.append(p1(t1) + v1**2 / (2 * amax))
+    return max(candidates)
+
+
+def surely_infeasible(p0, v0, a0, amax, jmax, lo, hi):
+    """True if for some DOF every admissible trajectory leaves [lo, hi] (bang-bang bound, both sides)."""
+    for k in range(len(p0)):
+        up = bang_bang_peak(p0[k], v0[k], a0[k], amax[k], jmax[k])
+        down = -bang_bang_peak(-p0[k], -v0[k], -a0[k], amax[k], jmax[k])
+        if up > hi[k] or down < lo[k]:
+            return True
+    return False
 
 
 def profile_extrema(seg, k):
@@ -151,7 +172,7 @@ def test_exact_extrema_match_dense_sampling():
 
 def test_random_moves_respect_every_limit():
     rng = np.random.default_rng(7)
-    outcomes = {"direct": 0, "brake-then-move": 0, "error": 0}
+    outcomes = {"direct": 0, "unsynchronised": 0, "error": 0}
     for _ in range(300):
         dofs = int(rng.integers(1, 5))
         p0, pf, vmax, amax, jmax, lo, hi, v0, a0 = case = random_case(rng, dofs, 0.1)
@@ -162,10 +183,9 @@ def test_random_moves_respect_every_limit():
                 assert np.any(np.abs(v0 + a0 * np.abs(a0) / (2 * jmax)) > vmax)
                 outcomes["error"] += 1
                 continue
-            # justified only if the shortest stop really crosses a limit (checked with bare Ruckig)
+            # justified only if no trajectory at all can stay inside (independent closed-form bound)
             assert "cannot stop" in str(exc)
-            smin, smax = bare_stop_extrema(p0, v0, a0, vmax, amax, jmax)
-            assert np.any(smin < lo - POS_TOL) or np.any(smax > hi + POS_TOL)
+            assert surely_infeasible(p0, v0, a0, amax, jmax, lo, hi)
             outcomes["error"] += 1
             continue
         outcomes[tr.strategy] += 1
@@ -173,7 +193,7 @@ def test_random_moves_respect_every_limit():
         if tr.strategy == "direct":
             bare = bare_ruckig(p0, pf, vmax, amax, jmax, v0, a0)
             assert abs(tr.duration - bare.duration) <= 1e-9
-    assert outcomes["direct"] > 100 and outcomes["error"] > 10, outcomes
+    assert outcomes["direct"] > 100 and outcomes["error"] > 10, outcomes  # the fallbacks are tested below
 
 
 def test_inactive_position_limits_give_bare_ruckig_durations():
@@ -208,8 +228,7 @@ def test_tfs_axis_moves_hypothesis(p0, pf, v0, a0):
         if "no trajectory from this state" in str(exc):
             assert abs(v0 + a0 * abs(a0) / (2 * jmax)) > vmax
             return
-        smin, smax = bare_stop_extrema([p0], [v0], [a0], [vmax], [amax], [jmax])
-        assert smin[0] < -0.38 - POS_TOL or smax[0] > 0.38 + POS_TOL
+        assert surely_infeasible([p0], [v0], [a0], [amax], [jmax], [-0.38], [0.38])
         return
     check_trajectory(tr, [p0], [pf], [vmax], [amax], [jmax], [-0.38], [0.38], [v0], [a0])
 
@@ -305,22 +324,30 @@ def test_near_zero_velocity_current_state(tiny):
     assert same.duration < 1e-3
 
 
-def test_brake_then_move_when_the_synchronised_move_crosses_a_limit():
-    """A 4-DOF case found by a seeded search: DOF 1 moves towards a target that is exactly on its limit, and the
-    time-synchronised direct move overshoots it by 4e-9 m (more than the 1e-9 m tolerance). Braking first and
-    then moving rest-to-rest stays inside."""
-    p0 = [0.40856138760053784, 0.6550227976165366, 0.1321459225371796, -0.05436359696458318]
-    pf = [0.7851066461411393, 0.6723252643715265, -0.4782635747052969, -0.18569472166819456]
-    vmax = [0.7076810411980788, 0.47134012201082787, 0.2574256729558738, 1.3775449014092975]
-    amax = [11.548592891970289, 10.348355830394377, 19.583228271784023, 5.106250871311419]
-    jmax = [60.50411445770019, 375.3738980112925, 53.681925492700884, 224.91412648184595]
-    hi = [0.7851066461411393, 0.6723252643715265, 0.4782635747052969, 0.18569472166819456]
-    lo = [-h for h in hi]
-    v0 = [-0.08488428465241778, -0.10890541533024026, -0.03685703700282334, -0.34682878197206823]
-    a0 = [4.750690605018516, -2.5044421381601567, 0.861754289849003, 0.2838558330157785]
-    bare = bare_ruckig(p0, pf, vmax, amax, jmax, v0, a0)
-    bare_hi = max(bare.at_time(t)[0][1] for t in np.linspace(0, bare.duration, 20001))
-    assert bare_hi > hi[1] + 2e-9  # bare Ruckig crosses the limit (dense sampling, independent of our extrema)
-    tr = plan(p0, pf, vmax, amax, jmax, lo, hi, v0, a0)
-    assert tr.strategy == "brake-then-move" and len(tr.segments) == 2
-    check_trajectory(tr, p0, pf, vmax, amax, jmax, lo, hi, v0, a0)
+def test_fallbacks_when_the_direct_move_crosses_a_limit():
+    """A move stretched by minimum_duration turns round later than the time-optimal one: its overshoot
+    (0.32530 m) crosses a limit at 0.3252 m that the time-optimal profile (0.32509 m) respects, so each DOF
+    takes its own time-optimal profile and rests on the target until minimum_duration. At 0.325 m the
+    closed-form bound proves that no trajectory exists, and plan raises."""
+    kw = dict(max_velocity=1.5, max_acceleration=8.0, max_jerk=200.0, current_velocity=[0.5])
+    stretched = plan([0.3], [0.0], **kw, minimum_duration=10.0)
+    assert stretched.position_extrema()[1][0] > 0.3252
+    tr = plan([0.3], [0.0], **kw, min_position=-0.4, max_position=0.3252, minimum_duration=10.0)
+    assert tr.strategy == "unsynchronised" and tr.duration == pytest.approx(10.0)
+    check_trajectory(tr, [0.3], [0.0], [1.5], [8.0], [200.0], [-0.4], [0.3252], [0.5], [0.0])
+    # two DOFs: the second one keeps its own time-optimal profile too, and both rest until 10 s
+    tr = plan(
+        [0.3, 0.0],
+        [0.0, 0.1],
+        **{**kw, "current_velocity": [0.5, 0.0]},
+        min_position=[-0.4, -1],
+        max_position=[0.3252, 1],
+        minimum_duration=10.0,
+    )
+    assert tr.strategy == "unsynchronised" and tr.duration == pytest.approx(10.0)
+    check_trajectory(
+        tr, [0.3, 0.0], [0.0, 0.1], [1.5] * 2, [8.0] * 2, [200.0] * 2, [-0.4, -1], [0.3252, 1], [0.5, 0.0], [0.0, 0.0]
+    )
+    with pytest.raises(tk.TrajectoryError, match="cannot stop"):
+        plan([0.3], [0.0], **kw, min_position=-0.4, max_position=0.325)
+    assert surely_infeasible([0.3], [0.5], [0.0], [8.0], [200.0], [-0.4], [0.325])

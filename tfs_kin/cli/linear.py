@@ -3,6 +3,8 @@
     tfs-kin linear --activity gait --scheme inverted [--params walk-calibrated] [--experiment tito]
                    [--horizontal bidirectional] [--json out.json] [--plot out.png]
 
+    tfs-kin linear --identify record.csv --model bidirectional      # t,u,x -> C, b_pos, b_neg, fit %
+
 Prints the section-9 metrics as a table beside the seed's figure for the experiment; ``--json`` writes the
 ``tfs-kin/1`` schema (inputs name the parameter set, scheme, motion source and loop rates).
 """
@@ -31,13 +33,35 @@ def register(subparsers) -> None:
     p.add_argument("--quantization-um", type=float, default=0.0, help="encoder resolution, micrometres")
     p.add_argument("--json", metavar="PATH", help="write the result (schema tfs-kin/1)")
     p.add_argument("--plot", metavar="PATH.png", help="write error and effort plots (matplotlib PNG)")
+    p.add_argument("--identify", metavar="CSV", help="instead of a study: identify a channel from a CSV of "
+                   "t,u,x (s, V, m) -- or t,r,x with --closed-loop-kp")  # fmt: skip
+    p.add_argument("--model", choices=("simple", "bidirectional", "stribeck"), default="simple",
+                   help="model to identify (with --identify)")  # fmt: skip
+    p.add_argument("--closed-loop-kp", type=float, default=None, metavar="V_PER_M",
+                   help="the CSV is a closed-loop record under u = sat(kp (r - x)) (with --identify)")  # fmt: skip
     p.set_defaults(func=run)
+
+
+def _identify(args) -> int:
+    from ..dynamics.sysid import identify_csv
+    from ..report import format_table, write_json
+
+    ident = identify_csv(args.identify, args.model, args.closed_loop_kp)
+    table = {f"param.{k}": v for k, v in ident.params_seed_units().items()} | ident.report
+    print(format_table(table, f"tfs-kin linear --identify {args.identify} (model {args.model}; C in mm/(s^2 V))"))
+    if args.json:
+        write_json({"schema": "tfs-kin/1", "study": "identify", "inputs": {"csv": args.identify,
+                    "model": args.model, "closed_loop_kp_v_per_m": args.closed_loop_kp},
+                    "metrics": table}, args.json)  # fmt: skip
+    return 0
 
 
 def run(args) -> int:
     from ..report import format_table, write_json
     from ..studies import linear
 
+    if args.identify:
+        return _identify(args)
     if args.noise_mm < 0 or args.quantization_um < 0:
         raise InputError("--noise-mm and --quantization-um must be >= 0")
     opts = dict(

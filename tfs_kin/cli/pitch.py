@@ -49,5 +49,10 @@ def run(args) -> int:
     m.pop("phases", None)
     print(format_table(m, title=f"tfs-kin pitch ({', '.join(res.inputs['pitches'])}, rails={args.rails})"))
     print()
-    print(format_table(res.metrics["phases"], title="by phase"))
+    compact = {
+        name: {k: v for k, v in ph.items() if k != "untracked_reasons"}
+        | {"untracked": ", ".join(f"{r} {n}" for r, n in ph["untracked_reasons"].items() if n) or "-"}
+        for name, ph in res.metrics["phases"].items()
+    }
+    print(format_table(compact, title="by phase"))
     return 0

@@ -37,7 +37,7 @@ FRICTION_CODES = {"viscous": 0, "bidirectional": 1, "stribeck": 2}
 
 def _kernel(
     z0, pat, hm, jm, phi, jz, zu, zms, zf, zq, zs, he, je, eq, ms_, mq, cy, cv, hc, dk, doff, lo, hi,
-    scheme, qstep, use_q, use_leg, lthr, lgain, fkind, bdiff, s_a1, s_k1, s_k2, s_a2, s_k3, use_f,
+    scheme, qstep, use_q, use_leg, lthr, lgain, fkind, bdiff, s_a1, s_k1, s_k2, s_a2, s_k3, use_f, use_ms,
 ):  # fmt: skip
     """One simulation; see the module docstring. Written in the numba-compatible subset of numpy."""
     n_t = pat.shape[0]
@@ -94,7 +94,9 @@ def _kernel(
                     f[i] = fi
         us_out[k] = u
         ms_out[k] = m
-        zn = phi[p] @ z + jz[k] + zu[p] @ u + zms @ msat
+        zn = phi[p] @ z + jz[k] + zu[p] @ u
+        if use_ms:
+            zn = zn + zms @ msat
         if use_f:
             zn = zn + zf @ f
         if use_q:
@@ -311,6 +313,14 @@ class ClosedLoop:
         e_xi = cols(o_xi, nxi)
         e_x = cols(o_x, nx)
         self._layout = dict(nx=nx, nz=nz, nw=nw, o_r=o_r, o_n=o_n, o_q=o_q, o_s=o_s, nxi=nxi)
+        # state blocks that influence nothing are dropped from the kernel (encoder memory without
+        # encoder terms in the law, integrators without integral gain)
+        live = np.ones(nz, dtype=bool)
+        if not (np.any(py) or np.any(kms)):
+            live[o_yp : o_yp + 2 * n] = False
+        if not np.any(ki):
+            live[o_i : o_i + n] = False
+        self._live = np.nonzero(live)[0]
         self._pieces = dict(
             cy=cy, cv=cv, e_h=e_h, e_d=e_d, e_yp=e_yp, e_dy=e_dy, e_i=e_i, e_r=e_r, e_n=e_n, e_q=e_q, e_s=e_s,
             e_xi=e_xi, e_x=e_x, s_mat=s_mat, a_f=a_f, c_f=c_f, a_y=a_y, c_y=c_y, kp=kp, kd=kd, ki=ki, ps=ps,
@@ -385,14 +395,18 @@ class ClosedLoop:
         P, L = self._pieces, self._layout
         nz, nx = L["nz"], L["nx"]
         masks = np.stack([sample_ticks(n_t, self.dt, rate) for rate in self._rates], axis=1)
-        keys, pat = np.unique(masks, axis=0, return_inverse=True)
+        codes = masks.astype(np.int64) @ (np.int64(1) << np.arange(n, dtype=np.int64))
+        ucodes, pat = np.unique(codes, return_inverse=True)
         pat = pat.reshape(-1).astype(np.int64)
+        keys = ((ucodes[:, None] >> np.arange(n)) & 1).astype(bool)
         rng = np.random.default_rng(self.seed)
         std = np.array([self.noise_std_m.get(c, 0.0) for c in self.channels])
         noise = rng.standard_normal((n_t, n)) * std if np.any(std > 0) else np.zeros((n_t, n))
         rn = np.hstack([r, noise])
         o_r, o_q, o_s = L["o_r"], L["o_q"], L["o_s"]
-        hm, phi, jm, jz, he, je, mq, ms_, zq, zs = [], [], np.empty((n_t, n)), np.empty((n_t, nz)), [], [], [], [], [], []
+        hm, phi, he, je, mq, ms_, zq, zs = [], [], [], [], [], [], [], []
+        lv = self._live
+        jm, jz = np.empty((n_t, n)), np.empty((n_t, lv.size))
         je_arr = np.zeros((n_t, n))
         zu_l = []
         bd_full = np.zeros((nz, n))
@@ -403,12 +417,14 @@ class ClosedLoop:
             zms[nz - L["nxi"] :] = real.b
         for p_idx, sigma in enumerate(keys):
             m_rows, nxt, e_rows = self._pattern_matrices(np.asarray(sigma))
-            sel = pat == p_idx
+            sel = slice(None) if len(keys) == 1 else pat == p_idx
+            rs = rn if len(keys) == 1 else rn[sel]
             hm.append(m_rows[:, :nz])
             phi.append(nxt[:, :nz])
-            jm[sel] = rn[sel] @ m_rows[:, o_r:o_q].T
-            jz[sel] = rn[sel] @ nxt[:, o_r:o_q].T
-            je_arr[sel] = rn[sel] @ e_rows[:, o_r:o_q].T
+            jm[sel] = rs @ m_rows[:, o_r:o_q].T
+            jz[sel] = rs @ nxt[lv, o_r:o_q].T
+            if self._use_leg:
+                je_arr[sel] = rs @ e_rows[:, o_r:o_q].T
             he.append(e_rows[:, :nz])
             eq_rows = e_rows[:, o_q:o_s]
             je.append(eq_rows)
@@ -436,14 +452,21 @@ class ClosedLoop:
         use_q = self.quantization_m > 0.0
         use_f = bool(np.any(self._fkind > 0))
         kern = _compiled()
-        stack = lambda lst: np.ascontiguousarray(np.stack(lst))  # noqa: E731
+        c3 = lambda lst, rows=False, cols=False: np.ascontiguousarray(  # noqa: E731
+            np.stack(lst)[:, lv if rows else slice(None)][:, :, lv if cols else slice(None)]
+        )
+        c2 = lambda a, rows=False, cols=False: np.ascontiguousarray(  # noqa: E731
+            a[lv if rows else slice(None)][:, lv if cols else slice(None)]
+        )
+        use_ms = bool(np.any(zms))
         zs_out, u, m = kern(
-            z0, pat, stack(hm), np.ascontiguousarray(jm), stack(phi), np.ascontiguousarray(jz), stack(zu_l),
-            zms, zf, stack(zq), stack(zs), stack(he), np.ascontiguousarray(je_arr), stack(je), stack(ms_),
-            stack(mq), np.ascontiguousarray(P["cy"][:, :nz]), np.ascontiguousarray(P["cv"][:, :nz]), hc,
-            np.ascontiguousarray(dk), np.ascontiguousarray(doff), self._lo, self._hi,
+            z0[lv], pat, c3(hm, cols=True), np.ascontiguousarray(jm), c3(phi, rows=True, cols=True),
+            jz, c3(zu_l, rows=True), c2(zms, rows=True), c2(zf, rows=True),
+            c3(zq, rows=True), c3(zs, rows=True), c3(he, cols=True), np.ascontiguousarray(je_arr), c3(je),
+            c3(ms_), c3(mq), c2(P["cy"][:, :nz], cols=True), c2(P["cv"][:, :nz], cols=True),
+            c2(hc, cols=True), np.ascontiguousarray(dk), np.ascontiguousarray(doff), self._lo, self._hi,
             SCHEME_CODES[self.scheme], max(self.quantization_m, 1e-300), use_q, self._use_leg, self._lthr,
-            self._lgain, self._fkind, self._bdiff, *self._stri, use_f,
+            self._lgain, self._fkind, self._bdiff, *self._stri, use_f, use_ms,
         )  # fmt: skip
         y = zs_out[:, 0:nx:2]
         v = zs_out[:, 1:nx:2]

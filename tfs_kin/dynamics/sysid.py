@@ -199,3 +199,43 @@ def pulse_input(t, amplitude_v: float, on_s: float, start_s: float = 0.1, gap_s:
     t2 = start_s + on_s + gap_s
     u[(t >= t2) & (t < t2 + on_s)] = -amplitude_v
     return u
+
+
+def read_tux_csv(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Read a CSV of ``t, u, x`` columns (s, V or m for a closed-loop reference, m); an optional header line
+    naming them is skipped. Raises :class:`InputError` naming the file and line on malformed content."""
+    import csv
+    from pathlib import Path
+
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{p}: cannot read ({exc})") from None
+    rows = []
+    for lineno, row in enumerate(csv.reader(text.splitlines()), start=1):
+        if not row or all(not c.strip() for c in row):
+            continue
+        if len(row) != 3:
+            raise InputError(f"{p}:{lineno}: expected 3 columns t,u,x, got {len(row)}")
+        try:
+            rows.append([float(c) for c in row])
+        except ValueError:
+            if not rows and lineno == 1:
+                continue  # header
+            raise InputError(f"{p}:{lineno}: not a number in {row!r}") from None
+    if len(rows) < 10:
+        raise InputError(f"{p}: need at least 10 samples, got {len(rows)}")
+    data = finite_array(rows, str(p), (None, 3))
+    t = increasing_time(data[:, 0], f"{p}: t")
+    return t, data[:, 1], data[:, 2]
+
+
+def identify_csv(path, model: str = "simple", closed_loop_kp_v_per_m: float | None = None,
+                 closed_loop_kd_v_s_per_m: float = 0.0) -> Identification:  # fmt: skip
+    """Identify a channel from a CSV of ``t, u, x`` (open loop) or ``t, r, x`` recorded under the saturated
+    P/PD law with the given gains (closed loop). See :func:`read_tux_csv`."""
+    t, u, x = read_tux_csv(path)
+    if closed_loop_kp_v_per_m is None:
+        return fit_open_loop(t, u, x, model)
+    return fit_closed_loop(t, u, x, closed_loop_kp_v_per_m, closed_loop_kd_v_s_per_m, model)

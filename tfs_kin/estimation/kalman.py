@@ -68,6 +68,8 @@ class KinematicFilter:
     stale_s : the filter reports "predicting" when its last accepted sample is older than this (s).
     reinit_after : consecutive gated rejections after which the filter restarts on the newest sample.
     angle_dims : coordinates that are angles (innovation wrapped to (-pi, pi]).
+    gate_floor : smallest innovation (same unit as z) that may be rejected: the model's own error (a knee
+        accelerating in swing) must not look like a spike.
     coast_s : optional; when set, a prediction further than ``stale_s`` past the last sample lets the
         velocity decay with this time constant (s): the drift across an occlusion stays below ``v coast_s``.
     """
@@ -84,6 +86,7 @@ class KinematicFilter:
         reinit_after: int = 4,
         angle_dims=(),
         coast_s: float | None = None,
+        gate_floor: float = 0.0,
     ):
         if order not in (1, 2):
             raise InputError(f"order: must be 1 or 2, got {order!r}")
@@ -97,6 +100,7 @@ class KinematicFilter:
         self.stale_s = finite_scalar(stale_s, "stale_s", positive=True)
         self.reinit_after = int(reinit_after)
         self.angle_dims = np.array(sorted(set(int(i) for i in angle_dims)), dtype=int)
+        self.gate_floor = finite_scalar(gate_floor, "gate_floor", nonnegative=True)
         self.coast_s = None if coast_s is None else finite_scalar(coast_s, "coast_s", positive=True)
         self.reset()
 
@@ -159,7 +163,7 @@ class KinematicFilter:
         P_pred = F @ self.P @ F.T + process_noise(h, self.order, self.q)
         s = P_pred[0, 0] + self.r**2  # innovation variance, the same for every coordinate
         nu = self._wrap(z - x_pred[:, 0])
-        if np.any(np.abs(nu) > self.gate_sigma * math.sqrt(s)):
+        if np.any(np.abs(nu) > max(self.gate_sigma * math.sqrt(s), self.gate_floor)):
             self.rejected += 1
             self.rejected_in_row += 1
             if self.rejected_in_row >= self.reinit_after:

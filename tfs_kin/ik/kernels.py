@@ -3,9 +3,10 @@
 Why hand-written and compiled: one IK iteration has a budget of 25 us, and on small (5..6 x 7..9) matrices
 every NumPy call costs ~1 us of Python overhead, so the same arithmetic written with NumPy calls takes ~50 us.
 The small functions below are plain NumPy/Python code; when :mod:`numba` is installed they are compiled
-(cached on disk), otherwise they run as they are (same results, slower). The SVD itself stays outside the
-compiled code (LAPACK ``dgesdd`` via :func:`tfs_kin.ik.pinv.thin_svd`) so compiling takes seconds, not tens. Pinocchio still does all kinematics (forward
-kinematics, frame Jacobians); these functions only do the linear algebra of eqs 115-134 on its outputs.
+(cached on disk), otherwise they run as they are (same results, slower). The small SVD is a compiled
+one-sided Jacobi loop (:func:`jacobi_svd`): compiling NumPy's LAPACK SVD binding instead takes ~10 s more.
+Pinocchio still does all kinematics (forward kinematics, frame Jacobians); these functions only do the linear
+algebra of eqs 115-134 on its outputs.
 """
 
 from __future__ import annotations
@@ -14,13 +15,11 @@ import math
 
 import numpy as np
 
-from .pinv import thin_svd
-
 try:  # pragma: no cover - depends on the environment
     import numba
 
     def _jit(fn):
-        return numba.njit(cache=True, nogil=True)(fn)
+        return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
 
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover
@@ -30,7 +29,19 @@ except ImportError:  # pragma: no cover
         return fn
 
 
-__all__ = ["HAVE_NUMBA", "gains_step", "limited_step", "log3", "outside_box", "pose_error6", "task_rows"]
+__all__ = [
+    "HAVE_NUMBA",
+    "gains_step",
+    "jacobi_svd",
+    "limited_step",
+    "log3",
+    "outside_box",
+    "pose_error6",
+    "saturate",
+    "step_kernel",
+    "svd_step",
+    "task_rows",
+]
 
 
 @_jit
@@ -177,9 +188,83 @@ def outside_box(dq, dq_ns, lo, hi):
     return False
 
 
-def _svd_step(J, dz, b, use_b, cond_max, damping_max, damping_sigma):
-    u, s, vt = thin_svd(J)
-    return gains_step(u, s, vt, dz, b, use_b, cond_max, damping_max, damping_sigma)
+@_jit
+def jacobi_svd(J):
+    """Thin SVD J = U diag(s) V^T (m <= n) by one-sided Jacobi (Hestenes) rotations on the columns of J^T.
+
+    J^T W = B with orthogonal columns gives J^T = (B / s) diag(s) W^T, so U = W, V = B / s, s = column norms;
+    sorted descending. Hand-written because a 5 x 9 LAPACK call through SciPy costs ~8-15 us of wrapper
+    overhead while this loop takes ~2 us compiled; Jacobi rotations are also the most accurate SVD for
+    small dense matrices (relative accuracy of every singular value). Columns of V for zero singular values
+    are zero (they are never used: their gains are zero).
+    """
+    m, n = J.shape
+    B = J.T.copy()  # n x m
+    W = np.eye(m)
+    for _sweep in range(40):
+        rotated = False
+        for i in range(m - 1):
+            for j in range(i + 1, m):
+                alpha = 0.0
+                beta = 0.0
+                gamma = 0.0
+                for k in range(n):
+                    alpha += B[k, i] * B[k, i]
+                    beta += B[k, j] * B[k, j]
+                    gamma += B[k, i] * B[k, j]
+                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                sn = c * t
+                for k in range(n):
+                    bi = B[k, i]
+                    bj = B[k, j]
+                    B[k, i] = c * bi - sn * bj
+                    B[k, j] = sn * bi + c * bj
+                for k in range(m):
+                    wi = W[k, i]
+                    wj = W[k, j]
+                    W[k, i] = c * wi - sn * wj
+                    W[k, j] = sn * wi + c * wj
+        if not rotated:
+            break
+    s = np.empty(m)
+    for i in range(m):
+        acc = 0.0
+        for k in range(n):
+            acc += B[k, i] * B[k, i]
+        s[i] = math.sqrt(acc)
+    order = np.argsort(-s)
+    U = np.empty((m, m))
+    S = np.empty(m)
+    Vt = np.zeros((m, n))
+    for r in range(m):
+        i = order[r]
+        S[r] = s[i]
+        for k in range(m):
+            U[k, r] = W[k, i]
+        if s[i] > 0.0:
+            for k in range(n):
+                Vt[r, k] = B[k, i] / s[i]
+    return U, S, Vt
+
+
+@_jit
+def svd_step(J, dz, b, use_b, cond_max, damping_max, damping_sigma):
+    """Truncated-SVD step (eq 115 with eqs 131-134) for task Jacobian J and twist dz: (dq, dq_ns, dropped, ratio)."""
+    U, S, Vt = jacobi_svd(J)
+    return gains_step(U, S, Vt, dz, b, use_b, cond_max, damping_max, damping_sigma)
+
+
+@_jit
+def step_kernel(J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_max, damping_sigma):
+    """Task rows + truncated-SVD step + box test in one call: (J, dz, dq, dq_ns, dropped, ratio, outside)."""
+    J, dz = task_rows(J6, e6, Rc, axis, scale)
+    dq, dq_ns, dropped, ratio = svd_step(J, dz, b, use_b, cond_max, damping_max, damping_sigma)
+    return J, dz, dq, dq_ns, dropped, ratio, outside_box(dq, dq_ns, lo, hi)
 
 
 def limited_step(J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_max, damping_sigma):
@@ -190,10 +275,17 @@ def limited_step(J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_ma
     the task (Flacco et al. 2012; the rare path, in NumPy). Returns (dq, dq_ns, dropped, sigma_ratio); both
     dq + dq_ns and dq are inside the box.
     """
-    J, dz = task_rows(J6, e6, Rc, axis, scale)
-    dq, dq_ns, dropped, ratio = _svd_step(J, dz, b, use_b, cond_max, damping_max, damping_sigma)
-    if not outside_box(dq, dq_ns, lo, hi):
+    J, dz, dq, dq_ns, dropped, ratio, outside = step_kernel(
+        J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_max, damping_sigma
+    )
+    if not outside:
         return dq, dq_ns, dropped, ratio
+    return saturate(J, dz, dq, dq_ns, b, use_b, lo, hi, cond_max, damping_max, damping_sigma)
+
+
+def saturate(J, dz, dq, dq_ns, b, use_b, lo, hi, cond_max, damping_max, damping_sigma):
+    """Saturation in the null space: fix the joints that leave [lo, hi] at the bound, re-solve the rest."""
+    dropped, ratio = 0, 1.0
     nv = J.shape[1]
     free = np.ones(nv, dtype=bool)
     fixed = np.zeros(nv)
@@ -208,9 +300,15 @@ def limited_step(J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_ma
         dq_ns = np.zeros(nv)
         if not free.any():
             break
-        sub, sub_ns, dropped, ratio = _svd_step(np.ascontiguousarray(J[:, free]), dz - J[:, ~free] @ fixed[~free],
-                                                np.ascontiguousarray(b[free]), use_b, cond_max, damping_max,
-                                                damping_sigma)
+        sub, sub_ns, dropped, ratio = svd_step(
+            np.ascontiguousarray(J[:, free]),
+            dz - J[:, ~free] @ fixed[~free],
+            np.ascontiguousarray(b[free]),
+            use_b,
+            cond_max,
+            damping_max,
+            damping_sigma,
+        )
         dq[free] = sub
         dq_ns[free] = sub_ns
     # numerical safety: both candidate steps inside the box (null-space part trimmed first)

@@ -32,8 +32,9 @@ class Pa10Reach:
     ``free_axis`` (0, 1, 2 or None) its axis about which rotation is free.
     """
 
-    def __init__(self, model: pin.Model, tool: pin.SE3 | None = None, free_axis: int | None = None,
-                 n_circle: int = 360) -> None:
+    def __init__(
+        self, model: pin.Model, tool: pin.SE3 | None = None, free_axis: int | None = None, n_circle: int = 360
+    ) -> None:
         p = PA10_PARAMS
         self.reach_max_m = p.d_m[2] + p.d_m[4]
         self.reach_min_m = abs(p.d_m[2] - p.d_m[4])

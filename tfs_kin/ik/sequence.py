@@ -53,8 +53,18 @@ class TrackResult:
         return out
 
 
-def diagnose(tracker: PoseTracker, q_start, target: pin.SE3, result: IkResult, *, reach: Pa10Reach | None,
-             dq_max=None, obstacles=None, tol_m: float, tol_rad: float) -> str:
+def diagnose(
+    tracker: PoseTracker,
+    q_start,
+    target: pin.SE3,
+    result: IkResult,
+    *,
+    reach: Pa10Reach | None,
+    dq_max=None,
+    obstacles=None,
+    tol_m: float,
+    tol_rad: float,
+) -> str:
     """Reason (one of :data:`REASONS`) why ``result`` (a solve from ``q_start``) missed ``target``."""
     if reach is not None and not reach.reachable(target):
         return "out_of_reach"
@@ -73,9 +83,19 @@ def diagnose(tracker: PoseTracker, q_start, target: pin.SE3, result: IkResult, *
     return "local_minimum"
 
 
-def track_sequence(tracker: PoseTracker, targets, q0, *, dt=None, obstacles=None, reach: Pa10Reach | None = None,
-                   tol_m: float = 5e-3, tol_rad: float = 2.0 * math.pi / 180.0, explain: bool = True,
-                   progress=None) -> TrackResult:
+def track_sequence(
+    tracker: PoseTracker,
+    targets,
+    q0,
+    *,
+    dt=None,
+    obstacles=None,
+    reach: Pa10Reach | None = None,
+    tol_m: float = 5e-3,
+    tol_rad: float = 2.0 * math.pi / 180.0,
+    explain: bool = True,
+    progress=None,
+) -> TrackResult:
     """Track ``targets`` (sequence of ``pin.SE3``, tool poses) starting from configuration ``q0``.
 
     Each sample starts from the previous sample's result. ``dt`` (s, scalar or (N,) with dt[0] for the first
@@ -114,8 +134,9 @@ def track_sequence(tracker: PoseTracker, targets, q0, *, dt=None, obstacles=None
         its[k] = res.iterations
         tracked[k] = pe[k] <= tol_m and re[k] <= tol_rad
         if not tracked[k] and explain:
-            reasons[k] = diagnose(tracker, q, target, res, reach=reach, dq_max=dq_max, obstacles=obs,
-                                  tol_m=tol_m, tol_rad=tol_rad)
+            reasons[k] = diagnose(
+                tracker, q, target, res, reach=reach, dq_max=dq_max, obstacles=obs, tol_m=tol_m, tol_rad=tol_rad
+            )
             tracker.placement(res.q)
         q = res.q
         if progress is not None:

@@ -36,7 +36,7 @@ import pinocchio as pin
 
 from ..errors import InputError, ModelError
 from ..params import PA10_PARAMS
-from .kernels import limited_step, pose_error6
+from .kernels import pose_error6, saturate, step_kernel
 
 __all__ = ["Capsule", "IkResult", "IkSettings", "PoseTracker", "pose_error"]
 
@@ -76,8 +76,15 @@ class IkSettings:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
                 raise InputError(f"IkSettings.{name}: must be a finite number > 0, got {v!r}")
-        for name in ("damping_max", "w_joint_limits", "w_manipulability", "w_clearance", "clearance_m",
-                     "nullspace_step_max", "stall_ratio"):
+        for name in (
+            "damping_max",
+            "w_joint_limits",
+            "w_manipulability",
+            "w_clearance",
+            "clearance_m",
+            "nullspace_step_max",
+            "stall_ratio",
+        ):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise InputError(f"IkSettings.{name}: must be a finite number >= 0, got {v!r}")
@@ -102,10 +109,10 @@ class IkResult:
 
     ``position_error_m`` and ``rotation_error_rad`` are those of ``q`` (the best configuration found);
     ``merit_history`` the merit after each accepted step (non-increasing); ``status`` is ``"converged"``,
-    ``"stalled"`` (no step lowers the error any more) or ``"max_iterations"``; ``at_position_limit`` /
-    ``at_speed_limit`` flag the joints that end on a position limit / on the call's speed budget (None without
-    one); ``dropped`` the number of truncated singular values in the last step; ``sigma_ratio``
-    sigma_1/sigma_min of the last task Jacobian.
+    ``"stalled"`` (no step lowers the error any more) or ``"max_iterations"``; for unconverged results
+    ``at_position_limit`` / ``at_speed_limit`` flag the joints that end on a position limit / on the call's
+    speed budget (None when converged or without a budget); ``dropped`` the number of truncated singular
+    values in the last step; ``sigma_ratio`` sigma_1/sigma_min of the last task Jacobian.
     """
 
     q: np.ndarray
@@ -169,7 +176,9 @@ class PoseTracker:
         clearance_joints: tuple[str, ...] = ("j4", "j6"),
     ) -> None:
         if model.nq != model.nv:
-            raise ModelError(f"PoseTracker needs nq == nv (revolute/prismatic joints), got nq={model.nq}, nv={model.nv}")
+            raise ModelError(
+                f"PoseTracker needs nq == nv (revolute/prismatic joints), got nq={model.nq}, nv={model.nv}"
+            )
         self.model = pin.Model(model)
         if isinstance(frame, str):
             if not self.model.existFrame(frame):
@@ -298,8 +307,9 @@ class PoseTracker:
         return b
 
     # ------------------------------------------------------------------------------------------------------
-    def solve(self, q0, target: pin.SE3, *, dq_max=None, obstacles=None, enforce_limits: bool = True,
-              record: bool = False) -> IkResult:
+    def solve(
+        self, q0, target: pin.SE3, *, dq_max=None, obstacles=None, enforce_limits: bool = True, record: bool = False
+    ) -> IkResult:
         """Move from ``q0`` towards ``target`` (tool pose, world frame) as close as the limits allow.
 
         ``dq_max``: optional per-joint bound on |q - q0| for this call (a speed budget v_max dt, rad or m);
@@ -310,21 +320,19 @@ class PoseTracker:
         """
         s = self.settings
         q = np.array(q0, dtype=float).reshape(-1)
-        if q.shape != (self.nv,) or not np.all(np.isfinite(q)):
-            raise InputError(f"q0: expected {self.nv} finite joint values, got shape {np.shape(q0)}")
+        if q.shape != (self.nv,):
+            raise InputError(f"q0: expected {self.nv} joint values, got shape {np.shape(q0)}")
         if not isinstance(target, pin.SE3):
             raise InputError(f"target: expected a pinocchio.SE3, got {type(target).__name__}")
         Rt = target.rotation
         pt = target.translation
-        if not (np.all(np.isfinite(Rt)) and np.all(np.isfinite(pt))):
-            raise InputError("target: contains NaN or infinite values")
         if enforce_limits:
             lower, upper = self.lower, self.upper
         else:
             lower = np.where(self._prismatic, self.lower, -1e3)
             upper = np.where(self._prismatic, self.upper, 1e3)
-        q = np.clip(q, lower, upper)
-        start = q.copy()
+        q = np.minimum(np.maximum(q, lower), upper)
+        start = q
         budget = None
         if dq_max is not None:
             budget = np.broadcast_to(np.asarray(dq_max, dtype=float), (self.nv,))
@@ -335,11 +343,17 @@ class PoseTracker:
         else:
             lo_all, hi_all = lower, upper
         e, pos, ang, merit, Rc = self._fk_error(q, Rt, pt)
-        history = [merit] if record else []
+        if not math.isfinite(merit):  # NaN / inf anywhere in q0 or the target propagates here
+            what = "q0" if not np.all(np.isfinite(q)) else "target"
+            raise InputError(f"{what}: contains NaN or infinite values")
+        history = [merit] if record else None
         status = "max_iterations"
         dropped, ratio = 0, 1.0
         it = 0
         tol_m, tol_rad = s.tol_m, s.tol_rad
+        r_max_m, r_max_rad = s.r_max_m, s.r_max_rad
+        model, data, fid, axis = self.model, self.data, self.frame_id, self._axis
+        use_b = self._has_nullspace
         while True:
             if pos <= tol_m and ang <= tol_rad:
                 status = "converged"
@@ -347,22 +361,29 @@ class PoseTracker:
             if it >= s.max_iterations:
                 break
             it += 1
-            J = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
+            J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
             scale = 1.0
-            if pos > s.r_max_m:
-                scale = s.r_max_m / pos
-            if ang * scale > s.r_max_rad:
-                scale = s.r_max_rad / ang
-            b = self._nullspace_gradient(q, obstacles) if self._has_nullspace else None
-            dq, dq_ns, dropped, ratio = limited_step(
-                J, e, Rc, self._axis, scale, self._zero if b is None else b, b is not None,
-                lo_all - q, hi_all - q, s.cond_max, s.damping_max, s.damping_sigma,
+            if pos > r_max_m:
+                scale = r_max_m / pos
+            if ang * scale > r_max_rad:
+                scale = r_max_rad / ang
+            b = self._nullspace_gradient(q, obstacles) if use_b else None
+            if b is None:
+                b = self._zero
+            lo = lo_all - q
+            hi = hi_all - q
+            Jt, dz, dq, dq_ns, dropped, ratio, outside = step_kernel(
+                J, e, Rc, axis, scale, b, use_b, lo, hi, s.cond_max, s.damping_max, s.damping_sigma
             )
+            if outside:
+                dq, dq_ns, dropped, ratio = saturate(
+                    Jt, dz, dq, dq_ns, b, use_b, lo, hi, s.cond_max, s.damping_max, s.damping_sigma
+                )
             accepted = False
-            for cand in ((dq + dq_ns, dq) if b is not None else (dq,)):
+            for cand in (dq + dq_ns, dq) if use_b else (dq,):
                 h = 1.0
                 for _ in range(12):
-                    qn = q + h * cand if h != 1.0 else q + cand
+                    qn = q + cand if h == 1.0 else q + h * cand
                     r = self._fk_error(qn, Rt, pt)
                     if r[3] < merit:
                         accepted = True
@@ -377,21 +398,23 @@ class PoseTracker:
             gain = merit - r[3]
             q = qn
             e, pos, ang, merit, Rc = r
-            if record:
+            if history is not None:
                 history.append(merit)
             if gain <= s.stall_ratio * merit and not (pos <= tol_m and ang <= tol_rad):
                 status = "stalled"
                 break
-        tol = 1e-9
-        at_pos = (q <= lower + tol) | (q >= upper - tol)
-        at_speed = None if budget is None else np.abs(q - start) >= budget - tol
+        at_pos = at_speed = None
+        if status != "converged":
+            tol = 1e-9
+            at_pos = (q <= lower + tol) | (q >= upper - tol)
+            at_speed = None if budget is None else np.abs(q - start) >= budget - tol
         return IkResult(
             q=q,
             position_error_m=pos,
             rotation_error_rad=ang,
             iterations=it,
             status=status,
-            merit_history=history,
+            merit_history=history or [],
             at_position_limit=at_pos,
             at_speed_limit=at_speed,
             dropped=dropped,

@@ -14,7 +14,7 @@ The model is kinematic and small on purpose (docs/motion.md, "Synthetic model"):
   with a minimum-jerk path to the next footfall. The pelvis bobs twice per stride (lowest at double support)
   and sways toward the stance leg; arms swing against the legs. Walks start from and end at a standstill.
 * Curvilinear walks follow a path of given curvature (arc, S-curve, turn of any angle); walking speed drops in
-  tight turns so the lateral acceleration stays below ``lateral_accel_mps2`` (assumption: 1.5 m/s^2).
+  tight turns so the lateral acceleration stays below ``lateral_accel_mps2`` (assumption: 2 m/s^2).
 * Chair rise, deep knee bend, step up / down: pelvis and ankle key frames blended with minimum-jerk profiles,
   timed as the seed describes (step up: the leg of interest goes onto the first step after 1 s, the other leg
   is on the top step at 2.5 s, the leg of interest rests on the top step 420 mm higher after 5 s -- 7.3).
@@ -173,7 +173,8 @@ def _curvature(s, path, curvature_per_m, turn_deg, lead_in_m, turn_radius_m, s_p
             k[s >= lead_in_m + arc] = 0.0
     elif path == "s-curve":
         on = s >= lead_in_m
-        k[on] = curvature_per_m * np.sin(2.0 * np.pi * (s[on] - lead_in_m) / s_period_m)
+        # heading = A sin(2 pi (s - s0) / P): swings both ways about the initial direction, A = kappa0 P / 2 pi
+        k[on] = curvature_per_m * np.cos(2.0 * np.pi * (s[on] - lead_in_m) / s_period_m)
     elif path == "turn":
         angle = np.radians(90.0 if turn_deg is None else turn_deg)
         arc = abs(angle) * turn_radius_m
@@ -416,9 +417,9 @@ _DEFAULTS = {
         "curvature_per_m": 0.5,
         "turn_deg": None,
         "lead_in_m": 1.5,
-        "turn_radius_m": 0.8,
+        "turn_radius_m": 0.5,
         "s_period_m": 6.0,
-        "lateral_accel_mps2": 1.5,
+        "lateral_accel_mps2": 2.0,
         "stance_knee_deg": 10.0,
         "bob_m": 0.040,
         "sway_m": 0.020,
@@ -433,7 +434,7 @@ _DEFAULTS = {
     },
     "chair-rise": {"seat_height_frac": 0.28, "sit_s": 1.0, "rise_s": 1.9, "lean_max_deg": 40.0},
     "deep-knee-bend": {
-        "squat_hip_frac": 0.25,
+        "squat_hip_frac": 0.23,
         "squat_back_frac": 0.14,
         "stand_s": 0.8,
         "down_s": 2.5,

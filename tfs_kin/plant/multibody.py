@@ -83,6 +83,7 @@ class PlanarPlant:
             raise ModelError("PlanarPlant: the model has no MIWD")
         self.iq_steer = [robot.q_index(f"miwd_{k}_steer") for k in range(self.n)]
         self.iq_drive = [robot.q_index(f"miwd_{k}_drive") for k in range(self.n)]
+        self._xy = [(float(a), float(b)) for a, b in self.wheels]
         self._wx = self.wheels[:, 0].copy()
         self._wy = self.wheels[:, 1].copy()
         self._tau = np.zeros(7)
@@ -130,6 +131,8 @@ class PlanarPlant:
         self.hit_limit = np.zeros(4, dtype=bool)
         self.hit_count = 0
         self._brake_on = False
+        self._cmd = None
+        self._cmd_reached = False
         self._steer_changed()
         if nu is not None:
             self._reduced()
@@ -144,6 +147,20 @@ class PlanarPlant:
         key = self.steer.tobytes()
         if key == self._basis_key:
             return self._N
+        if self.n == 2:  # two wheels: the admissible twist is the cross product of the two constraint rows
+            (x0, y0), (x1, y1) = self._xy
+            c0, s0 = math.cos(self.steer[0]), math.sin(self.steer[0])
+            c1, s1 = math.cos(self.steer[1]), math.sin(self.steer[1])
+            a0, a1 = (-s0, c0, s0 * y0 + c0 * x0), (-s1, c1, s1 * y1 + c1 * x1)
+            nx = a0[1] * a1[2] - a0[2] * a1[1]
+            ny = a0[2] * a1[0] - a0[0] * a1[2]
+            nz = a0[0] * a1[1] - a0[1] * a1[0]
+            nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+            if nn > 1e-9:
+                self._N = np.array([[nx / nn], [ny / nn], [nz / nn]])
+                self._A = np.array([a0, a1])
+                self._basis_key = key
+                return self._N
         c, s = np.cos(self.steer), np.sin(self.steer)
         x, y = self.wheels[:, 0], self.wheels[:, 1]
         A = np.stack([-s, c, s * y + c * x], axis=1)
@@ -210,7 +227,9 @@ class PlanarPlant:
 
     def _steer_changed(self) -> None:
         c, sn = np.cos(self.steer), np.sin(self.steer)
-        self._W = np.stack([c, sn, self._wx * sn - self._wy * c], axis=1)  # wheel rolling Jacobian (n, 3)
+        W = np.empty((self.n, 3))
+        W[:, 0], W[:, 1], W[:, 2] = c, sn, self._wx * sn - self._wy * c  # wheel rolling Jacobian (n, 3)
+        self._W = W
         self._basis()
 
     def step_unchecked(self, ud: np.ndarray, ua: np.ndarray, cmd: np.ndarray) -> None:
@@ -219,13 +238,19 @@ class PlanarPlant:
         ud = np.minimum(np.maximum(ud, lo_d), hi_d)
         ua = np.minimum(np.maximum(ua, self.sat_lo), self.sat_hi)
         nu = self.nu
-        # steering servos (rate limited); a turn re-projects the velocity (lateral tyre impulse, module doc)
-        d = (cmd - self.steer + math.pi) % (2.0 * math.pi) - math.pi
-        turned = np.abs(d).max() > 1e-12
-        if turned:
-            self.steer = self.steer + np.minimum(np.maximum(d, -self._steer_step), self._steer_step)
-            self._steer_changed()
-            self.slip = float(np.abs(self._A @ nu[:3]).max())
+        # steering servos (rate limited); a turn re-projects the velocity (lateral tyre impulse, module doc).
+        # Fast path: the same command array as last tick, already reached.
+        turned = False
+        if cmd is not self._cmd or not self._cmd_reached:
+            d = (cmd - self.steer + math.pi) % (2.0 * math.pi) - math.pi
+            dmax = float(np.abs(d).max())
+            if dmax > 1e-12:
+                self.steer = self.steer + np.minimum(np.maximum(d, -self._steer_step), self._steer_step)
+                self._steer_changed()
+                self.slip = float(np.abs(self._A @ nu[:3]).max())
+                turned = True
+            self._cmd = cmd
+            self._cmd_reached = dmax <= self._steer_step
         self._reduced()
         if turned:
             nu = self._P @ nu

@@ -36,7 +36,7 @@ import numpy as np
 
 from ..errors import InputError, ModelError
 from ..estimation import KinematicFilter
-from ..params import HORIZONTAL_PD, LIMITS, PLATFORM_PD, SATURATION_V, VERTICAL_PD
+from ..params import HORIZONTAL_PD, LIMITS, PLATFORM_PD, VERTICAL_PD
 from ..report import StudyResult
 from ..validation import choice, finite_scalar
 from .follow_control import CONTROLLERS, StationController, StationGeometry, WholeBodyController
@@ -46,6 +46,9 @@ from .follow_sensors import SensorConfig, SensorStreams
 ACTIVITIES = ("gait", "curvilinear-walk", "chair-rise", "deep-knee-bend", "step-up", "step-down")
 VARIANTS = ("2miwd", "4miwd")
 PARAM_SETS = ("identified", "walk-calibrated")
+#: natural frequency of the platform servo (rad/s): the seed's platform PD (eq 19) on the identified model
+#: gives ~4 rad/s; critically damped here because the walk-calibrated platform has almost no damping
+PLATFORM_WN_RPS = 4.0
 #: alignment deviation beyond which a tick counts as a constraint violation (the encoder watchdog's tolerance)
 ALIGNMENT_TOL_M = 0.005
 
@@ -72,6 +75,10 @@ class FollowConfig:
     #: acceleration within ~10 ms (their electrical time constant is far shorter; LIMITS.jerk_mps3 = 200 would
     #: take 40 ms and the blend of successive plans would wander)
     blend_jerk_mps3: float = 1000.0
+    #: pose-error gain of the twist that sets the steering (1/s); the seed's platform PD zero is 10 1/s
+    steer_gain_per_s: float = 10.0
+    #: process noise of the torso-heading filter (rad^2/s^3): small = follow the course, not the gait sway
+    heading_process_noise: float = 0.2
     #: 1: the blend also carries the velocity jump between plans (C1 reference); 0: position only (C0)
     blend_velocity: float = 0.0
     sensors: SensorConfig = field(default_factory=SensorConfig)
@@ -154,7 +161,7 @@ def _icr_command(icr, twist, plant):
 class _Estimators:
     """Joint (3-D) and torso (x, y, yaw) filters fed by the sensor queues."""
 
-    def __init__(self, sc: SensorConfig):
+    def __init__(self, sc: SensorConfig, heading_q: float = 0.2):
         self.joint = KinematicFilter(
             3, order=1, process_noise=20.0, measurement_noise=max(sc.camera_noise_m, 1e-4),
             stale_s=sc.camera_latency_s + 1.5 / sc.camera_hz,
@@ -167,7 +174,7 @@ class _Estimators:
         #: the heading filter is slower (small process noise): the platform should not copy the torso's
         #: gait-frequency yaw oscillation, only its course
         self.heading = KinematicFilter(
-            1, order=1, process_noise=0.2, measurement_noise=max(sc.laser_heading_noise_rad, 1e-4),
+            1, order=1, process_noise=heading_q, measurement_noise=max(sc.laser_heading_noise_rad, 1e-4),
             stale_s=stale, angle_dims=[0], gate_sigma=5.0,
         )
         self.torso = self
@@ -253,17 +260,20 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         ctrl = StationController(geo, 0.0, False)
     feedforward = cfg.controller != "pd"
     L = LIMITS
-    vmax = [L.platform_speed_mps] * 2 + [L.platform_yaw_rate_rps] + [L.horizontal_speed_mps] * 2 + [L.vertical_speed_mps] * 2
-    amax = [L.platform_accel_mps2] * 2 + [L.platform_yaw_accel_rps2] + [L.horizontal_accel_mps2] * 2 + [L.vertical_accel_mps2] * 2
+    vmax = [L.platform_speed_mps] * 2 + [L.platform_yaw_rate_rps]
+    vmax += [L.horizontal_speed_mps] * 2 + [L.vertical_speed_mps] * 2
+    amax = [L.platform_accel_mps2] * 2 + [L.platform_yaw_accel_rps2]
+    amax += [L.horizontal_accel_mps2] * 2 + [L.vertical_accel_mps2] * 2
     jmax = [L.jerk_mps3] * 3 + [cfg.blend_jerk_mps3] * 4
     vlin, wmax = L.platform_speed_mps, L.platform_yaw_rate_rps
     carry_v = float(cfg.blend_velocity)
     bvmax, bamax, bjmax = 0.99 * np.array(vmax), 0.99 * np.array(amax), np.array(jmax)
     blend = OnlineSmoother(7, dt, max_velocity=vmax, max_acceleration=amax, max_jerk=jmax,
                            initial_position=[0.0] * 7, synchronization="none")
-    limiter = SteeringLimiter(icr, dt=dt)
+    limiter = SteeringLimiter(icr, dt=period * dt)
     limiter.reset(plant.steer)
-    for _ in range(int(2.0 / dt)):  # bring the wheel commands up to the initial motion (it starts at rest)
+    angles = plant.steer.copy()
+    for _ in range(int(2.0 / (period * dt))):  # bring the limiter up to the initial motion (it starts at rest)
         _, ach = limiter.step(tw0)
         if abs(ach[0] - tw0[0]) + abs(ach[1] - tw0[1]) + abs(ach[2] - tw0[2]) < 1e-9:
             break
@@ -271,18 +281,21 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     fallback_ticks = 0
 
     # --- servo gains (seed eqs 19, 27, 38) and feed-forward masses -----------------------------------
-    kp_pose = PLATFORM_PD.kp_v_per_m / PLATFORM_PD.kd_v_s_per_m  # 1/s: the PD's zero, as a pose-to-twist gain
-    kv_drive = PLATFORM_PD.kd_v_s_per_m
+    kp_pose = float(cfg.steer_gain_per_s)
     kp_ax = np.array([HORIZONTAL_PD.kp_v_per_m] * 2 + [VERTICAL_PD.kp_v_per_m] * 2)
     kd_ax = np.array([HORIZONTAL_PD.kd_v_s_per_m] * 2 + [VERTICAL_PD.kd_v_s_per_m] * 2)
     M = plant._mass() + np.diag(plant.armature)
     m_ax = np.diag(M)[3:].copy()
     m_couple = M[0, 3:].copy()  # platform-x coupling of each axis (the horizontal axes' masses)
-    m_wheel = M[0, 0] / plant.n
+    M_pp = M[:3, :3].copy()
+    # platform servo gains (feed-forward controllers): critically damped, natural frequency PLATFORM_WN_RPS
+    kp_pl, kv_pl = PLATFORM_WN_RPS**2, 2.0 * PLATFORM_WN_RPS
+    c_pl = plant.c_wheel * plant.n
+    pd_kp, pd_kd = PLATFORM_PD.kp_v_per_m, PLATFORM_PD.kd_v_s_per_m
+    pd_scale = np.array([1.0, 1.0, M[2, 2] / M[0, 0]])
     n = plant.n
-    wx, wy = plant._wx, plant._wy
 
-    est = _Estimators(sc)
+    est = _Estimators(sc, cfg.heading_process_noise)
     cam_q: list = []  # (t_arrive, t_capture, z)
     las_q: list = []
     ic = il = 0
@@ -307,7 +320,6 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     S_twist_err = np.empty(K)
 
     plan_p, plan_v, t_plan = ref_p.copy(), ref_v.copy(), 0.0
-    prev_speed = plant.wheel_speeds()
     joint_fn = lambda t: est.joint.predict(t)  # noqa: E731
     torso_fn = lambda t: est.torso.predict(t)  # noqa: E731
     sup_inputs = None
@@ -326,7 +338,8 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         ax = q[plant.iq_axes]
         # 2. sensors: capture on this tick, deliver after the latency
         while ic < n_cam and streams.cam_t[ic] <= t + 1e-12:
-            bc = np.array([q[0] + c * (bc_x0 + ax[1]) - s * geo.bc_y, q[1] + s * (bc_x0 + ax[1]) + c * geo.bc_y, ax[lz_i]])
+            bxx = bc_x0 + ax[1]
+            bc = np.array([q[0] + c * bxx - s * geo.bc_y, q[1] + s * bxx + c * geo.bc_y, ax[lz_i]])
             tc, z = streams.camera(ic, mot.joint[k], (q[0], q[1], yaw), bc)
             cam_q.append((tc + sc.camera_latency_s, tc, z))
             ic += 1
@@ -373,25 +386,38 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         if sp > vlin:  # the pose feedback never asks for more than the platform's speed limit
             twx, twy = twx * vlin / sp, twy * vlin / sp
         tw = (twx, twy, twz)
-        if lim_step is not None:
-            states, achieved = lim_step(tw)
-            angles, speeds = states.angles, states.speeds
-            if not (np.isfinite(speeds).all() and np.isfinite(angles).all()):
-                # safe fallback: the exact ICR inverse, flipped to the nearer heading; the plant's steering
-                # servos rate-limit it. Counted in the metrics.
-                angles, speeds, achieved = _icr_command(icr, tw, plant)
-                limiter.reset(angles)
-                fallback_ticks += 1
-        else:
-            angles, speeds, achieved = _icr_command(icr, tw, plant)
+        # steering at the controller rate; drive speeds every tick: the part of the twist that the present
+        # steer angles admit (projection on the plant's admissible twists), so no wheel fights another
+        if k % period == 0:
+            if lim_step is not None:
+                states, _ = lim_step(tw)
+                angles = states.angles
+                if not np.isfinite(angles).all():
+                    # safe fallback: the exact ICR inverse (flipped to the nearer heading); counted
+                    angles = _icr_flip(icr, tw, plant.steer)[0]
+                    limiter.reset(angles)
+                    fallback_ticks += 1
+            else:
+                angles = _icr_flip(icr, tw, plant.steer)[0]
+        Nb = plant._N
+        achieved = Nb @ (Nb.T @ np.array(tw))
+        speeds = plant._W @ achieved
         # 7. servos
         nu = plant.nu
-        roll = plant._W @ nu[:3]
-        ud = kv_drive * (speeds - roll)
+        W = plant._W
+        # platform servo in twist space: the generalized force that gives a second-order error response, pushed
+        # along the admissible direction(s) with the least wheel force (the only part the wheels can produce)
+        e3 = np.array([c * ex + s * ey, -s * ex + c * ey, eth])
+        ev3 = np.array([vxr, vyr, ref_v[2]]) - nu[:3]
         if feedforward:
-            acc = (speeds - prev_speed) / dt
-            ud += (plant.b_wheel * speeds + m_wheel * acc) / plant.c_wheel
-        prev_speed = speeds
+            a3 = np.array([c * ref_a[0] + s * ref_a[1], -s * ref_a[0] + c * ref_a[1], ref_a[2]])
+            F3 = M_pp @ (a3 + kv_pl * ev3 + kp_pl * e3) + plant.b_wheel * (W.T @ (W @ nu[:3]))
+        else:  # the seed's PD (eq 19) per platform DOF, yaw scaled to the same bandwidth; no feed-forward
+            F3 = c_pl * (pd_kd * ev3 + pd_kp * e3) * pd_scale
+        WN = W @ Nb
+        G = WN.T @ WN
+        fw = WN @ np.linalg.solve(G, Nb.T @ F3) if G.shape[0] > 1 else WN[:, 0] * (float(Nb[:, 0] @ F3) / G[0, 0])
+        ud = fw / plant.c_wheel
         # the axes keep the beam where the plan put it although the platform is off its own reference:
         # the platform's base-x tracking error goes into the horizontal axes' reference (kinematic decoupling)
         ebx = c * ex + s * ey

@@ -68,7 +68,10 @@ def follow_metrics(series, mot, plant, geo, limiter=None) -> dict:
     lo_hi = [(plant.sat_lo[i], plant.sat_hi[i]) for i in range(4)]
     out["effort_max_pct"] = {
         "platform": M.effort_pct(ud, SATURATION_V),
-        **{a: M.effort_pct(ua[:, i], max(abs(lo_hi[i][0]), abs(lo_hi[i][1]))) for i, a in enumerate(("rx", "lx", "rz", "lz"))},
+        **{
+            a: M.effort_pct(ua[:, i], max(abs(lo_hi[i][0]), abs(lo_hi[i][1])))
+            for i, a in enumerate(("rx", "lx", "rz", "lz"))
+        },
     }
     sat_d = np.any(np.abs(ud) >= SATURATION_V - 1e-9, axis=1)
     sat_a = np.any((ua <= plant.sat_lo + 1e-9) | (ua >= plant.sat_hi - 1e-9), axis=1)

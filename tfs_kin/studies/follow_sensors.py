@@ -55,13 +55,14 @@ class SensorStreams:
         n_occ = rng.poisson(cfg.occlusions_per_s * duration_s)
         starts = rng.uniform(0.5, max(0.5, duration_s), n_occ)
         lengths = rng.uniform(cfg.occlusion_s[0], cfg.occlusion_s[1], n_occ)
-        self.occlusions = [(float(s), float(s + d)) for s, d in zip(starts, lengths)]
+        self.occlusions = [(float(s), float(s + d)) for s, d in zip(starts, lengths, strict=True)]
         for s, e in self.occlusions:
             ok &= ~((self.cam_t >= s) & (self.cam_t < e))
         self.cam_ok = ok
         self.las_t = np.arange(0.0, duration_s + 1e-9, 1.0 / cfg.laser_hz)
         m = self.las_t.size
-        self.las_noise = rng.normal(0.0, 1.0, (m, 3)) * [cfg.laser_noise_m, cfg.laser_noise_m, cfg.laser_heading_noise_rad]
+        sig = [cfg.laser_noise_m, cfg.laser_noise_m, cfg.laser_heading_noise_rad]
+        self.las_noise = rng.normal(0.0, 1.0, (m, 3)) * sig
         spikes = rng.random(m) < cfg.laser_spike_prob
         self.las_noise[spikes, 0] += rng.choice([-1.0, 1.0], spikes.sum()) * 0.3  # a stray scan return (300 mm)
 

@@ -110,7 +110,7 @@ def build_experiment(experiment: str, scheme: str, params: str, motion: dict, *,
                      noise_std_m: float = 0.0, quantization_m: float = 0.0, feed_hz: float | None = None):  # fmt: skip
     """(ClosedLoop, reference (N, n)) of one experiment on ``motion`` (see module docstring)."""
     choice(experiment, "experiment", EXPERIMENTS)
-    t, xt, xk, zk = motion["t"], motion["torso_x"], motion["knee_x"], motion["knee_z"]
+    xt, xk, zk = motion["torso_x"], motion["knee_x"], motion["knee_z"]
     chans = CHANNELS_OF[experiment]
     cam, laser = RATES.camera_hz, RATES.laser_hz
     kw = dict(dt=dt, horizontal=horizontal, seed=seed, quantization_m=quantization_m)

@@ -155,7 +155,9 @@ def interpolate_keyframes(keyframes=KEYFRAMES, step: int | None = None, rate_hz:
     seg.append(np.array([K.shape[0] - 1]))
     t = np.concatenate(ts)
     if step is not None:  # the seed's form has no clock: one unit per segment
-        t = np.concatenate([n + np.arange(int(step)) / float(step) for n in range(K.shape[0] - 1)] + [[K.shape[0] - 1.0]])
+        t = np.concatenate(
+            [n + np.arange(int(step)) / float(step) for n in range(K.shape[0] - 1)] + [[K.shape[0] - 1.0]]
+        )
     return t, np.vstack(qs) * DEG, np.concatenate(seg)
 
 

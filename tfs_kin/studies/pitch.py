@@ -135,7 +135,11 @@ def _run_arm(rails: int, pitches, *, optimize: bool, realtime: bool, seed: int, 
     base = tuple(pitches[0].default_base)
     if optimize:
         log(f"rails={rails}: optimising the base placement ...")
-        base = _optimize(arm, pitches, seed=seed, **search).base
+        def tick(i: int, n: int) -> None:
+            if i % 8 == 0:
+                log(f"rails={rails}: placement candidate {i} (budget ~{n})")
+
+        base = _optimize(arm, pitches, seed=seed, progress=tick, **search).base
     evals = []
     for p in pitches:
         log(f"rails={rails}: tracking {p.name} ({len(p)} samples)")
@@ -143,9 +147,21 @@ def _run_arm(rails: int, pitches, *, optimize: bool, realtime: bool, seed: int, 
     return arm, base, evals
 
 
-def run_pitch(data=None, *, rails: int = 0, optimize_base: bool = False, trial="0", html=None, json_path=None,
-              plot=None, seed: int = 0, compare: bool = True, realtime: bool = True, search: dict | None = None,
-              progress=None) -> StudyResult:
+def run_pitch(
+    data=None,
+    *,
+    rails: int = 0,
+    optimize_base: bool = False,
+    trial="0",
+    html=None,
+    json_path=None,
+    plot=None,
+    seed: int = 0,
+    compare: bool = True,
+    realtime: bool = True,
+    search: dict | None = None,
+    progress=None,
+) -> StudyResult:
     """Run the pitch study and return its :class:`~tfs_kin.report.StudyResult` (see the module docstring).
 
     ``data``: Driveline CSV path or None (the seed's man model); ``trial``: pitch index, name or "all";
@@ -171,9 +187,21 @@ def run_pitch(data=None, *, rails: int = 0, optimize_base: bool = False, trial="
         for r, (a, b, ev) in runs.items():
             s = summarize(a, ev, b, optimize_base)
             metrics["rails_comparison"][f"rails_{r}"] = {
-                k: s[k] for k in ("fraction_tracked", "position_error_max_mm", "orientation_error_max_deg",
-                                  "slowdown_factor", "untracked_reasons", "placement") if k in s
-            } | ({"fraction_tracked_realtime": s["fraction_tracked_realtime"]} if "fraction_tracked_realtime" in s else {})
+                k: s[k]
+                for k in (
+                    "fraction_tracked",
+                    "position_error_max_mm",
+                    "orientation_error_max_deg",
+                    "slowdown_factor",
+                    "untracked_reasons",
+                    "placement",
+                )
+                if k in s
+            } | (
+                {"fraction_tracked_realtime": s["fraction_tracked_realtime"]}
+                if "fraction_tracked_realtime" in s
+                else {}
+            )
     inputs = {
         "data": None if data is None else Path(data).name,
         "task": "man-model 6-DOF (seed)" if data is None else "Driveline 5-DOF beam (rotation about the beam free)",
@@ -182,13 +210,16 @@ def run_pitch(data=None, *, rails: int = 0, optimize_base: bool = False, trial="
         "rails": rails,
         "optimize_base": bool(optimize_base),
         "seed": seed,
-        "tolerance": {"position_mm": PITCH_BRACKET.tol_position_m * 1e3,
-                      "orientation_deg": PITCH_BRACKET.tol_orientation_rad * DEG},
+        "tolerance": {
+            "position_mm": PITCH_BRACKET.tol_position_m * 1e3,
+            "orientation_deg": PITCH_BRACKET.tol_orientation_rad * DEG,
+        },
         "bracket": {"arc_depth_m": PITCH_BRACKET.arc_depth_m, "face_distance_m": PITCH_BRACKET.face_distance_m},
     }
     simulated = float(sum(p.time[-1] - p.time[0] for p in pitches))
-    result = StudyResult("pitch", inputs, metrics, wall_s=0.0, simulated_s=simulated,
-                         extra={"pitches": _per_sample(evals)})
+    result = StudyResult(
+        "pitch", inputs, metrics, wall_s=0.0, simulated_s=simulated, extra={"pitches": _per_sample(evals)}
+    )
     if html is not None:
         from .pitch_output import write_html
 
@@ -203,5 +234,3 @@ def run_pitch(data=None, *, rails: int = 0, optimize_base: bool = False, trial="
     if json_path is not None:
         write_json(result, json_path)
     return result
-
-

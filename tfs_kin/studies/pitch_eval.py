@@ -55,14 +55,15 @@ class StudyArm:
     def __init__(self, robot, tool: pin.SE3, free_axis: int | None, settings: IkSettings | None = None):
         self.robot = robot
         self.rails = sum(1 for n in ("rail_x", "rail_y") if robot.model.existJointName(n))
-        self.tracker = PoseTracker(robot.model, "pa10_flange", tool=tool, free_axis=free_axis,
-                                   settings=settings or study_settings())
+        self.tracker = PoseTracker(
+            robot.model, "pa10_flange", tool=tool, free_axis=free_axis, settings=settings or study_settings()
+        )
         self.reach = Pa10Reach(robot.model, tool, free_axis)
         nv = robot.model.nv
         acc = np.empty(nv)
         jerk = np.empty(nv)
-        acc[self.rails:] = PA10_PARAMS.max_accel_rps2
-        jerk[self.rails:] = PA10_PARAMS.max_jerk_rps3
+        acc[self.rails :] = PA10_PARAMS.max_accel_rps2
+        jerk[self.rails :] = PA10_PARAMS.max_jerk_rps3
         acc[: self.rails] = PA10_PARAMS.rail_accel_mps2
         jerk[: self.rails] = PA10_RAIL_JERK_MPS3
         self.max_velocity = np.array(self.tracker.velocity_limits)
@@ -118,16 +119,35 @@ def initial_configuration(arm: StudyArm, target: pin.SE3, obstacles, seed: int =
     return best
 
 
-def evaluate_pitch(arm: StudyArm, pt: PitchTargets, base, *, realtime: bool = False, explain: bool = True,
-                   seed: int = 0, n_starts: int = 6, full_scaling: bool = True, progress=None) -> PitchEval:
+def evaluate_pitch(
+    arm: StudyArm,
+    pt: PitchTargets,
+    base,
+    *,
+    realtime: bool = False,
+    explain: bool = True,
+    seed: int = 0,
+    n_starts: int = 6,
+    full_scaling: bool = True,
+    progress=None,
+) -> PitchEval:
     """Track pitch ``pt`` with the arm placed at ``base`` = (x, y, z, yaw); see the module docstring."""
     T = base_placement(base, pt.mount)
     targets, body = _to_model(pt, T)
     trk = arm.tracker
     q0 = initial_configuration(arm, targets[0], body[0], seed=seed, n_starts=n_starts)
     tol_m, tol_rad = PITCH_BRACKET.tol_position_m, PITCH_BRACKET.tol_orientation_rad
-    res = track_sequence(trk, targets, q0, obstacles=body, reach=arm.reach if explain else None,
-                         tol_m=tol_m, tol_rad=tol_rad, explain=explain, progress=progress)
+    res = track_sequence(
+        trk,
+        targets,
+        q0,
+        obstacles=body,
+        reach=arm.reach if explain else None,
+        tol_m=tol_m,
+        tol_rad=tol_rad,
+        explain=explain,
+        progress=progress,
+    )
     try:
         factor, limiting = _slowdown(pt.time, res.q, arm, speed_only=True)
         factor_all = _slowdown(pt.time, res.q, arm, speed_only=False)[0] if full_scaling else math.nan
@@ -136,8 +156,17 @@ def evaluate_pitch(arm: StudyArm, pt: PitchTargets, base, *, realtime: bool = Fa
     rt = None
     if realtime:
         dt = np.diff(pt.time, prepend=pt.time[0] - (pt.time[1] - pt.time[0]))
-        rt = track_sequence(trk, targets, q0, dt=dt, obstacles=body, reach=arm.reach if explain else None,
-                            tol_m=tol_m, tol_rad=tol_rad, explain=explain)
+        rt = track_sequence(
+            trk,
+            targets,
+            q0,
+            dt=dt,
+            obstacles=body,
+            reach=arm.reach if explain else None,
+            tol_m=tol_m,
+            tol_rad=tol_rad,
+            explain=explain,
+        )
     margin = np.minimum(res.q - trk.lower, trk.upper - res.q)[:, arm.revolute]
     clear = _clearance(arm, res.q, body)
     return PitchEval(pt, res, factor, limiting, factor_all, rt, float(margin.min()), clear, q0)

@@ -53,8 +53,17 @@ def write_html(path, arm: StudyArm, ev: PitchEval, base):
     ]
     c = ev.pitch.shoulder.mean(axis=0)
     cam = (c[0] - 2.5, c[1] + 2.5, c[2] + 1.2)
-    return write_animation_html(path, arm.robot, ev.pitch.time, ev.track.q, extras=extras, robot_placement=T,
-                                camera=cam, camera_target=tuple(c), title=f"tfs-kin pitch: {ev.pitch.name}")
+    return write_animation_html(
+        path,
+        arm.robot,
+        ev.pitch.time,
+        ev.track.q,
+        extras=extras,
+        robot_placement=T,
+        camera=cam,
+        camera_target=tuple(c),
+        title=f"tfs-kin pitch: {ev.pitch.name}",
+    )
 
 
 def write_plot(path, arm: StudyArm, ev: PitchEval):
@@ -72,9 +81,15 @@ def write_plot(path, arm: StudyArm, ev: PitchEval):
         "tracked": {"tracked (1) / not (0)": r.tracked.astype(float), "phase": ev.pitch.phase.astype(float) / 5.0},
     }
     return plot_timeseries_grid(
-        path, ev.pitch.time, series, ncols=2, title=f"PA-10 pitch tracking: {ev.pitch.name}",
+        path,
+        ev.pitch.time,
+        series,
+        ncols=2,
+        title=f"PA-10 pitch tracking: {ev.pitch.name}",
         ylabels={"position error": "mm", "orientation error": "deg", "joints (% of range)": "%"},
-        limits={"position error": [PITCH_BRACKET.tol_position_m * 1e3],
-                "orientation error": [PITCH_BRACKET.tol_orientation_rad * 180.0 / math.pi],
-                "joints (% of range)": [0.0, 100.0]},
+        limits={
+            "position error": [PITCH_BRACKET.tol_position_m * 1e3],
+            "orientation error": [PITCH_BRACKET.tol_orientation_rad * 180.0 / math.pi],
+            "joints (% of range)": [0.0, 100.0],
+        },
     )

@@ -57,9 +57,20 @@ def _score(arm: StudyArm, pitches, base, n_starts: int):
     return tracked / total, slow, soft / total
 
 
-def optimize_base(arm: StudyArm, pitches, *, seed: int = 0, decimate: int = 6, n_global: int = 16,
-                  n_local: int = 2, local_evals: int = 30, radius_m: float = 1.3,
-                  z_range_m: tuple = (-0.2, 1.2), n_starts: int = 6, progress=None) -> PlacementResult:
+def optimize_base(
+    arm: StudyArm,
+    pitches,
+    *,
+    seed: int = 0,
+    decimate: int = 6,
+    n_global: int = 16,
+    n_local: int = 2,
+    local_evals: int = 30,
+    radius_m: float = 1.3,
+    z_range_m: tuple = (-0.2, 1.2),
+    n_starts: int = 6,
+    progress=None,
+) -> PlacementResult:
     """Best (x, y, z, yaw) for ``arm`` on ``pitches`` (list of :class:`PitchTargets`); see the module docstring."""
     small = [p.decimated(decimate) for p in pitches]
     centre = np.mean(np.vstack([p.shoulder for p in pitches]), axis=0)
@@ -95,8 +106,12 @@ def optimize_base(arm: StudyArm, pitches, *, seed: int = 0, decimate: int = 6, n
         x0 = candidates[int(i)]
         step = np.array([0.25, 0.25, 0.2, 0.5])
         simplex = np.vstack([x0] + [x0 + np.diag(step)[k] for k in range(4)])
-        res = minimize(cost, x0, method="Nelder-Mead",
-                       options={"maxfev": local_evals, "initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-6})
+        res = minimize(
+            cost,
+            x0,
+            method="Nelder-Mead",
+            options={"maxfev": local_evals, "initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-6},
+        )
         finals.append(np.clip(res.x, lo, hi))
         finals.append(x0)
     # full-resolution comparison of the default and the best candidates

@@ -57,9 +57,18 @@ class PitchTargets:
         """Every ``every``-th sample (the last one always kept), for cheap placement searches."""
         idx = np.unique(np.r_[np.arange(0, len(self), max(1, int(every))), len(self) - 1])
         return PitchTargets(
-            self.name, self.time[idx], [self.targets[i] for i in idx], self.shoulder[idx], self.phase[idx],
-            self.free_axis, self.tool, [self.body[i] for i in idx], self.skeleton[idx], self.mount,
-            self.default_base, dict(self.source, decimated=int(every)),
+            self.name,
+            self.time[idx],
+            [self.targets[i] for i in idx],
+            self.shoulder[idx],
+            self.phase[idx],
+            self.free_axis,
+            self.tool,
+            [self.body[i] for i in idx],
+            self.skeleton[idx],
+            self.mount,
+            self.default_base,
+            dict(self.source, decimated=int(every)),
         )
 
 
@@ -90,8 +99,9 @@ def _default_base(shoulder: np.ndarray, side_dir: np.ndarray) -> tuple:
     return (float(p[0]), float(p[1]), 0.3, yaw)
 
 
-def from_recording(rec, *, cutoff_hz: float | None = PITCH_BRACKET.landmark_cutoff_hz,
-                   arc_depth_m: float = PITCH_BRACKET.arc_depth_m) -> PitchTargets:
+def from_recording(
+    rec, *, cutoff_hz: float | None = PITCH_BRACKET.landmark_cutoff_hz, arc_depth_m: float = PITCH_BRACKET.arc_depth_m
+) -> PitchTargets:
     """Targets for a Driveline pitch (a :class:`tfs_kin.motion.Recording` from ``tk.motion.load``)."""
     from .. import motion
 
@@ -100,8 +110,9 @@ def from_recording(rec, *, cutoff_hz: float | None = PITCH_BRACKET.landmark_cuto
     need = (f"shoulder_{side}", "thorax_ap", "thorax_prox", "thorax_dist")
     missing = [n for n in need if n not in rec.joints]
     if missing:
-        raise MotionFormatError(f"pitch study needs landmarks {', '.join(missing)} (a Driveline pitch)",
-                                rec.source.get("path"))
+        raise MotionFormatError(
+            f"pitch study needs landmarks {', '.join(missing)} (a Driveline pitch)", rec.source.get("path")
+        )
     if rec.has_gaps:
         rec = rec.fill_gaps()
     if cutoff_hz is not None:
@@ -143,11 +154,25 @@ def from_recording(rec, *, cutoff_hz: float | None = PITCH_BRACKET.landmark_cuto
     side_dir = lat[0] * (-1.0 if side == "right" else 1.0)
     tool = pin.SE3(np.eye(3), np.array([0.0, 0.0, arc_depth_m]))
     return PitchTargets(
-        name=str(rec.name), time=t - t[0], targets=targets, shoulder=sh.copy(), phase=_phases_from_events(t, events),
-        free_axis=0, tool=tool, body=body, skeleton=np.array(skel), mount=np.eye(3),
+        name=str(rec.name),
+        time=t - t[0],
+        targets=targets,
+        shoulder=sh.copy(),
+        phase=_phases_from_events(t, events),
+        free_axis=0,
+        tool=tool,
+        body=body,
+        skeleton=np.array(skel),
+        mount=np.eye(3),
         default_base=_default_base(sh, side_dir),
-        source={"kind": "driveline", "trial": rec.name, "throwing_side": side, "events_s": events,
-                "cutoff_hz": cutoff_hz, "rate_hz": float(rec.rate_hz)},
+        source={
+            "kind": "driveline",
+            "trial": rec.name,
+            "throwing_side": side,
+            "events_s": events,
+            "cutoff_hz": cutoff_hz,
+            "rate_hz": float(rec.rate_hz),
+        },
     )
 
 
@@ -164,8 +189,16 @@ def from_man_model(rate_hz: float = 360.0) -> PitchTargets:
         skel.append(np.array([(ankle, knee), (knee, hip), (hip, top), (top, shoulder), (shoulder, bracket)]))
         caps.append([Capsule(hip, top, br.thorax_radius_m), Capsule(ankle, knee, 0.06), Capsule(knee, hip, 0.08)])
     return PitchTargets(
-        name="man-model", time=mp.time, targets=mp.targets, shoulder=mp.shoulder, phase=np.minimum(mp.phase, 5),
-        free_axis=None, tool=pin.SE3.Identity(), body=caps, skeleton=np.array(skel), mount=R.copy(),
+        name="man-model",
+        time=mp.time,
+        targets=mp.targets,
+        shoulder=mp.shoulder,
+        phase=np.minimum(mp.phase, 5),
+        free_axis=None,
+        tool=pin.SE3.Identity(),
+        body=caps,
+        skeleton=np.array(skel),
+        mount=R.copy(),
         default_base=(float(p[0]), float(p[1]), float(p[2]), 0.0),
         source={"kind": "man-model", "rate_hz": rate_hz, "keyframes": "tfs_kin.studies.man_model.KEYFRAMES"},
     )

@@ -15,9 +15,10 @@ import ruckig
 from ..errors import InputError, TrajectoryError
 from ..validation import finite_array
 
-#: Absolute tolerance (m or rad) of every position-limit check. Ruckig's closed-form profiles reach their target
-#: to ~1e-12; a trajectory that ends exactly on a limit must not be rejected because of the last bit.
-POSITION_TOLERANCE = 1.0e-9
+#: Absolute tolerance (m or rad) of every position-limit check: Ruckig's own position precision. Its profiles
+#: meet the target only to ~1e-8 (the integrated end of a profile can lie a few 1e-9 past a target that sits
+#: exactly on a limit), so a tighter check would reject valid trajectories to a clamped target.
+POSITION_TOLERANCE = 1.0e-8
 
 #: Velocities and accelerations whose magnitude is below this fraction of the DOF's limit are "at rest" for
 #: the near-zero retry of :func:`calculate` (Ruckig can fail on denormal-sized current states).
@@ -50,7 +51,7 @@ def dof_vector(value, name: str, dofs: int | None, *, positive: bool = False, de
             raise InputError(f"{name}: expected {dofs} values (one per DOF), got {arr.size}")
     if arr.size == 0:
         raise InputError(f"{name}: needs at least one DOF")
-    if positive and not np.all(arr > 0.0):
+    if positive and not arr.min() > 0.0:
         k = int(np.argmin(arr > 0.0))
         raise InputError(f"{name}: every limit must be > 0, DOF {k} is {arr[k]}")
     return arr
@@ -63,7 +64,7 @@ def position_bounds(min_position, max_position, dofs: int) -> tuple[np.ndarray, 
     """
     lo = _bound(min_position, "min_position", dofs, -math.inf)
     hi = _bound(max_position, "max_position", dofs, math.inf)
-    if np.any(lo > hi):
+    if not (lo <= hi).all():
         k = int(np.argmax(lo > hi))
         raise InputError(f"min_position > max_position for DOF {k} ({lo[k]} > {hi[k]})")
     return lo, hi
@@ -78,9 +79,9 @@ def _bound(value, name: str, dofs: int, fill: float) -> np.ndarray:
         raise InputError(f"{name}: not a numeric array ({exc})") from None
     if arr.ndim != 1 or arr.size not in (1, dofs):
         raise InputError(f"{name}: expected a scalar or {dofs} values, got shape {arr.shape}")
-    if np.any(np.isnan(arr)):
+    if np.isnan(arr).any():
         raise InputError(f"{name}: contains NaN (use None or +-inf for an unbounded DOF)")
-    return np.broadcast_to(arr, (dofs,)).astype(float)
+    return np.full(dofs, arr[0]) if arr.size == 1 else arr.copy()
 
 
 def synchronization(name: str) -> ruckig.Synchronization:
@@ -92,16 +93,26 @@ def synchronization(name: str) -> ruckig.Synchronization:
 
 
 def limit_violation(traj: ruckig.Trajectory, lo, hi):
-    """First position limit crossed by ``traj``, checked at its exact extrema (:func:`dof_extrema`).
+    """First position limit crossed by ``traj``, checked at its exact extrema.
 
     ``lo``/``hi`` are sequences of per-DOF limits (+-inf = unbounded, not checked). Returns ``None`` when every
     DOF stays within ``[lo - tol, hi + tol]`` (tol = ``POSITION_TOLERANCE``), else ``(dof, extreme, limit)``.
+    The extrema are Ruckig's ``position_extrema`` widened by the roots it misses (:func:`missed_extrema`), or
+    :func:`dof_extrema` for a profile with a brake pre-phase.
     """
-    for k, profile in enumerate(traj.profiles[0]):
+    extrema = profiles = None
+    for k in range(len(lo)):
         low, high = lo[k], hi[k]
         if low == -math.inf and high == math.inf:
             continue
-        pmin, pmax = dof_extrema(profile)
+        if extrema is None:
+            extrema, profiles = traj.position_extrema, traj.profiles[0]
+        profile = profiles[k]
+        if profile.brake.duration > 0.0:
+            pmin, pmax = dof_extrema(profile)
+        else:
+            e = extrema[k]
+            pmin, pmax = missed_extrema(profile, e.min, e.max)
         if pmin < low - POSITION_TOLERANCE:
             return k, pmin, low
         if pmax > high + POSITION_TOLERANCE:
@@ -241,7 +252,10 @@ def reachable_state(v0: np.ndarray, a0: np.ndarray, vmax, amax, jmax, who: str) 
     violates a limit (Ruckig would brake back into them), so :class:`TrajectoryError`.
     """
     rel = 1.0 + 1.0e-9
-    v_ext = v0 + a0 * np.abs(a0) / (2.0 * jmax)
+    abs_a = np.abs(a0)
+    v_ext = v0 + a0 * abs_a / (2.0 * jmax)
+    if (abs_a <= amax * rel).all() and (np.maximum(np.abs(v0), np.abs(v_ext)) <= vmax * rel).all():
+        return
     for bad, what in (
         (np.abs(a0) > amax * rel, "acceleration is beyond max_acceleration"),
         (np.abs(v0) > vmax * rel, "velocity is beyond max_velocity"),

@@ -8,11 +8,13 @@ Community Ruckig accepts ``min_position``/``max_position`` but ignores them (see
    :class:`TrajectoryError`;
 2. the time-optimal Ruckig trajectory is computed without position limits ("direct"); if its exact position
    extrema stay within the limits it is returned unchanged -- its duration is bare Ruckig's;
-3. otherwise (the current velocity carries a DOF past a limit before it can turn round) every DOF brakes to
-   rest at once -- Ruckig's velocity interface with target velocity 0, the shortest jerk-limited stop -- and a
-   rest-to-rest move follows ("brake-then-move"). A rest-to-rest move between two points inside the box stays
-   inside it (checked; the phase-synchronised straight line is the fallback);
-4. if even the shortest stop crosses a limit, no trajectory can respect it: :class:`TrajectoryError`.
+3. otherwise -- the current velocity carries a DOF past a limit before it can turn round, which a
+   synchronised or ``minimum_duration``-stretched profile does later than a time-optimal one -- each DOF takes
+   its own time-optimal profile, unsynchronised and not stretched, and then rests on its target until
+   ``minimum_duration`` ("unsynchronised"). A time-optimal profile brakes as hard as the limits allow, so it
+   has the smallest excursion (a stop to v = a = 0 through Ruckig's velocity interface runs farther: it must
+   also bring the acceleration back to 0);
+4. if even that crosses a limit, no trajectory can respect it: :class:`TrajectoryError`.
 """
 
 from __future__ import annotations
@@ -28,43 +30,38 @@ from . import _common as C
 
 
 class PlannedTrajectory:
-    """A jerk-limited trajectory made of one or two Ruckig segments played back to back.
+    """A jerk-limited move: one Ruckig trajectory, then at rest on the target (until :attr:`duration`).
 
     Attributes
     ----------
     duration : float
-        Total time (s) until every DOF is at rest on the target.
+        Total time (s); every DOF is at rest on the target from then on (and possibly earlier).
     strategy : str
-        ``"direct"`` (bare Ruckig) or ``"brake-then-move"`` (see the module docstring).
+        ``"direct"`` (bare Ruckig) or ``"unsynchronised"`` (see the module docstring).
     dofs : int
         Number of degrees of freedom.
-    segments : tuple of (float, ruckig.Trajectory)
-        Start time (s) and Ruckig trajectory of each segment.
+    trajectory : ruckig.Trajectory
+        The Ruckig trajectory; ``segments`` is ``((0.0, trajectory),)``.
     """
 
-    def __init__(self, segments, strategy: str, target: np.ndarray):
-        self.segments = tuple(segments)
+    def __init__(self, trajectory, strategy: str, target: np.ndarray, minimum_duration: float | None = None):
+        self.trajectory = trajectory
+        self.segments = ((0.0, trajectory),)
         self.strategy = strategy
         self.dofs = int(target.size)
         self.target = target.copy()
-        last_start, last = self.segments[-1]
-        self.duration = float(last_start + last.duration)
+        self.duration = max(float(trajectory.duration), minimum_duration or 0.0)
 
     def at_time(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity and acceleration, (dofs,) each, at time ``t`` (s) from the start.
 
-        ``t`` beyond :attr:`duration` returns the final state (at rest on the target); negative ``t`` raises
-        :class:`InputError`. Within a segment this is Ruckig's closed-form ``at_time`` (piecewise-cubic in t).
+        ``t`` beyond the motion returns the final state (at rest on the target); negative ``t`` raises
+        :class:`InputError`. This is Ruckig's closed-form ``at_time`` (piecewise-cubic in t).
         """
         t = finite_scalar(t, "t")
         if t < 0.0:
             raise InputError(f"t: must be >= 0, got {t}")
-        t = min(t, self.duration)
-        start, seg = self.segments[0]
-        for s, g in self.segments[1:]:
-            if t >= s:
-                start, seg = s, g
-        p, v, a = seg.at_time(t - start)
+        p, v, a = self.trajectory.at_time(min(t, self.trajectory.duration))
         return np.asarray(p, dtype=float), np.asarray(v, dtype=float), np.asarray(a, dtype=float)
 
     def sample(self, dt: float = 1.0e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -78,23 +75,17 @@ class PlannedTrajectory:
         if times[-1] < self.duration:
             times = np.append(times, self.duration)
         out = np.empty((3, times.size, self.dofs))
-        idx = 0
-        for i, (start, seg) in enumerate(self.segments):
-            end = self.segments[i + 1][0] if i + 1 < len(self.segments) else math.inf
-            while idx < times.size and (times[idx] < end or end == math.inf):
-                out[:, idx, :] = seg.at_time(float(times[idx]) - start)
-                idx += 1
+        end = self.trajectory.duration
+        at_time = self.trajectory.at_time
+        for i, t in enumerate(times.tolist()):
+            out[:, i, :] = at_time(min(t, end))
         return times, out[0], out[1], out[2]
 
     def position_extrema(self) -> tuple[np.ndarray, np.ndarray]:
-        """Exact lowest and highest position of each DOF over the whole trajectory, (dofs,) each, from the
-        closed-form phases of every segment (not Ruckig's ``position_extrema``, which misses some)."""
-        lo = np.full(self.dofs, math.inf)
-        hi = np.full(self.dofs, -math.inf)
-        for _, seg in self.segments:
-            seg_lo, seg_hi = C.trajectory_extrema(seg)
-            lo, hi = np.minimum(lo, seg_lo), np.maximum(hi, seg_hi)
-        return lo, hi
+        """Exact lowest and highest position of each DOF, (dofs,) each, from the closed-form phases of the
+        Ruckig profiles (not Ruckig's ``position_extrema``, which misses some: pantor/ruckig#215)."""
+        lo, hi = C.trajectory_extrema(self.trajectory)
+        return np.asarray(lo), np.asarray(hi)
 
     def __repr__(self) -> str:
         return f"PlannedTrajectory(dofs={self.dofs}, duration={self.duration:.6g} s, strategy={self.strategy!r})"
@@ -163,11 +154,11 @@ def plan(
     _inside(pf, lo, hi, "target")
     C.reachable_state(v0, a0, vmax, amax, jmax, "plan")
 
-    def move_input(start, v_start, a_start, sync_mode, min_dur):
+    def move_input(sync_mode, min_dur):
         inp = ruckig.InputParameter(dofs)
-        inp.current_position = start.tolist()
-        inp.current_velocity = list(v_start)
-        inp.current_acceleration = list(a_start)
+        inp.current_position = p0.tolist()
+        inp.current_velocity = v0.tolist()
+        inp.current_acceleration = a0.tolist()
         inp.target_position = pf.tolist()
         inp.target_velocity = [0.0] * dofs
         inp.target_acceleration = [0.0] * dofs
@@ -179,41 +170,22 @@ def plan(
             inp.minimum_duration = min_dur
         return inp
 
-    direct = C.calculate(move_input(p0, v0.tolist(), a0.tolist(), sync, t_min), dofs, "plan")
+    direct = C.calculate(move_input(sync, t_min), dofs, "plan")
     bounded = bool(np.any(np.isfinite(lo)) or np.any(np.isfinite(hi)))
     if not bounded or C.limit_violation(direct, lo, hi) is None:
-        return PlannedTrajectory([(0.0, direct)], "direct", pf)
+        return PlannedTrajectory(direct, "direct", pf)
 
-    # brake every DOF to rest along the shortest jerk-limited stop, then move rest-to-rest
-    brake_inp = ruckig.InputParameter(dofs)
-    brake_inp.control_interface = ruckig.ControlInterface.Velocity
-    brake_inp.synchronization = ruckig.Synchronization.No
-    brake_inp.current_position = p0.tolist()
-    brake_inp.current_velocity = v0.tolist()
-    brake_inp.current_acceleration = a0.tolist()
-    brake_inp.target_velocity = [0.0] * dofs
-    brake_inp.target_acceleration = [0.0] * dofs
-    brake_inp.max_velocity = vmax.tolist()
-    brake_inp.max_acceleration = amax.tolist()
-    brake_inp.max_jerk = jmax.tolist()
-    brake = C.calculate(brake_inp, dofs, "plan (brake)")
-    crossed = C.limit_violation(brake, lo, hi)
-    if crossed is not None:
-        k, value, limit = crossed
-        raise TrajectoryError(
-            f"plan: DOF {k} cannot stop before its position limit {limit:.6g}: the shortest jerk-limited stop "
-            f"from v = {v0[k]:.6g}, a = {a0[k]:.6g} reaches {value:.6g}"
-        )
-    p_stop = np.asarray(brake.at_time(brake.duration)[0], dtype=float)
-    rest = [0.0] * dofs
-    remaining = None if t_min is None else max(t_min - brake.duration, 0.0)
-    for mode in (sync, ruckig.Synchronization.Phase):
-        move = C.calculate(move_input(p_stop, rest, rest, mode, remaining), dofs, "plan (rest-to-rest)")
-        if C.limit_violation(move, lo, hi) is None:
-            return PlannedTrajectory([(0.0, brake), (brake.duration, move)], "brake-then-move", pf)
-    k, value, limit = C.limit_violation(move, lo, hi)
+    # every DOF on its own time-optimal profile (no synchronisation, no stretching), then at rest on the
+    # target until minimum_duration: the time-optimal profile brakes as hard as the limits allow, so it has
+    # the smallest excursion
+    alone = C.calculate(move_input(ruckig.Synchronization.No, None), dofs, "plan")
+    crossed = C.limit_violation(alone, lo, hi)
+    if crossed is None:
+        return PlannedTrajectory(alone, "unsynchronised", pf, minimum_duration=t_min)
+    k, value, limit = crossed
     raise TrajectoryError(
-        f"plan: no rest-to-rest move within the limits (DOF {k} reaches {value:.6g}, limit {limit:.6g})"
+        f"plan: DOF {k} cannot stop before its position limit {limit:.6g}: braking as hard as the limits allow "
+        f"from v = {v0[k]:.6g}, a = {a0[k]:.6g} still reaches {value:.6g}"
     )
 
 

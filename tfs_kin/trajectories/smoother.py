@@ -99,7 +99,9 @@ class OnlineSmoother:
         self._target = None
         self._started = False
         self._last_result = ruckig.Result.Finished
+        self._tracking = True
         self.braking = False
+        self._tick = self.update = self._build_update()
         self.clamped = False
         self.limit_breach = False
         if initial_position is not None:
@@ -138,7 +140,7 @@ class OnlineSmoother:
             inp.target_position = self._target
         self._track_interface()
         self._started = True
-        self.braking = False
+        self.braking = False  # also refreshes the hot-path flag
         self.limit_breach = False
 
     @property
@@ -179,39 +181,63 @@ class OnlineSmoother:
         one, with ``|v| <= max_velocity``, ``|a| <= max_acceleration``, ``|a_k - a_(k-1)| <= max_jerk dt`` and,
         with position limits, ``min_position <= p <= max_position``. Raises :class:`InputError` for a NaN or
         wrongly sized target, :class:`TrajectoryError` if Ruckig fails even to brake.
+
+        (Each instance replaces this method by an equivalent closure over its Ruckig objects, built by
+        :meth:`_build_update`, which saves the attribute look-ups of a 1 kHz loop.)
         """
-        if type(target_position) is np.ndarray:
-            raw = target_position.tolist()
-            if type(raw) is not list:
-                raw = [raw]
-        elif type(target_position) is list:
-            raw = target_position
-        elif isinstance(target_position, tuple):
-            raw = list(target_position)
-        else:
-            raw = [target_position]
-        changed = raw != self._raw
-        if changed:
-            self._set_target(raw)
-        if not self._started:
-            self.reset(self._target)
-        out = self._out
-        if self.braking:
-            self._step_braking(changed)
-        else:
+        return self._tick(target_position)
+
+    def _build_update(self):
+        otg, inp, out = self._otg, self._inp, self._out
+        bounded, ok, ndarray = self._bounded, _OK, np.ndarray
+        errors = (ruckig.RuckigError, RuntimeError, ValueError)
+
+        def update(target_position):
+            if type(target_position) is ndarray:
+                raw = target_position.tolist()
+                if type(raw) is not list:
+                    raw = [raw]
+            elif type(target_position) is list:
+                raw = target_position
+            elif isinstance(target_position, tuple):
+                raw = list(target_position)
+            else:
+                raw = [target_position]
+            changed = raw != self._raw
+            if changed:
+                self._set_target(raw)
+            if self._slow:  # not started yet, or braking
+                if not self._started:
+                    self.reset(self._target)
+                if self.braking:
+                    self._step_braking(changed)
+                    out.pass_to_input(inp)
+                    return out.new_position, out.new_velocity, out.new_acceleration
             # hot path (inlined _run): follow the current trajectory, check a new one at its extrema
             try:
-                result = self._otg.update(self._inp, out)
-            except (ruckig.RuckigError, RuntimeError, ValueError) as exc:
+                result = otg.update(inp, out)
+            except errors as exc:
                 self._fallback_brake(C.ruckig_message(exc))
             else:
-                self._last_result = result
-                if result not in _OK:
+                if result not in ok:
                     self._fallback_brake(C.ruckig_message(result))
-                elif self._bounded and out.new_calculation and not self._safe():
+                elif bounded and out.new_calculation and not self._safe():
                     self._fallback_brake(None)
-        out.pass_to_input(self._inp)
-        return out.new_position, out.new_velocity, out.new_acceleration
+            out.pass_to_input(inp)
+            return out.new_position, out.new_velocity, out.new_acceleration
+
+        update.__doc__ = OnlineSmoother.update.__doc__
+        return update
+
+    @property
+    def braking(self) -> bool:
+        """True while the safe fallback (braking to rest) is active."""
+        return self._braking
+
+    @braking.setter
+    def braking(self, value: bool) -> None:
+        self._braking = bool(value)
+        self._slow = self._braking or not self._started
 
     def _set_target(self, raw: list) -> None:
         if len(raw) != self.dofs:
@@ -269,7 +295,7 @@ class OnlineSmoother:
         reach = traj.duration * 1.000001
         p = self._inp.current_position
         lo, hi, vmax = self._lo_list, self._hi_list, self._vmax_list
-        end = self._target if self._inp.control_interface == ruckig.ControlInterface.Position else None
+        end = self._target if self._tracking else None
         extrema = profiles = None
         tol = C.POSITION_TOLERANCE
         for k in range(self.dofs):
@@ -277,12 +303,15 @@ class OnlineSmoother:
                 mid, half = p[k], vmax[k] * reach
             else:
                 mid, half = 0.5 * (p[k] + end[k]), 0.5 * vmax[k] * reach
-            if lo[k] <= mid - half and mid + half <= hi[k]:
+            low_ok, high_ok = lo[k] <= mid - half, mid + half <= hi[k]
+            if low_ok and high_ok:
                 continue
             if extrema is None:
                 extrema, profiles = traj.position_extrema, traj.profiles[0]
             e = extrema[k]
-            pmin, pmax = e.min, e.max
+            # only the side the bound could not clear (each nanobind property read costs ~0.25 us)
+            pmin = lo[k] if low_ok else e.min
+            pmax = hi[k] if high_ok else e.max
             if pmin < lo[k] - tol or pmax > hi[k] + tol:
                 return False
             profile = profiles[k]
@@ -329,10 +358,12 @@ class OnlineSmoother:
     def _brake_interface(self) -> None:
         self._inp.control_interface = ruckig.ControlInterface.Velocity
         self._inp.synchronization = ruckig.Synchronization.No
+        self._tracking = False
 
     def _track_interface(self) -> None:
         self._inp.control_interface = ruckig.ControlInterface.Position
         self._inp.synchronization = self._sync
+        self._tracking = True
 
     def _brake_input(self, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> ruckig.InputParameter:
         n = self.dofs

@@ -83,7 +83,8 @@ class IcrSolver:
         if n < 2:
             raise InputError(f"positions: need at least 2 wheels to determine a planar twist, got {n}")
         diff = pos[:, None, :] - pos[None, :, :]
-        dist = np.hypot(diff[..., 0], diff[..., 1]) + np.eye(n) * np.inf
+        dist = np.hypot(diff[..., 0], diff[..., 1])
+        np.fill_diagonal(dist, np.inf)
         if float(dist.min()) < 1e-6:
             i, j = np.unravel_index(int(np.argmin(dist)), dist.shape)
             raise InputError(f"positions: wheels {i} and {j} coincide ({pos[i].tolist()})")

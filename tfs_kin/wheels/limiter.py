@@ -29,20 +29,21 @@ _INF = float("inf")
 _LAMBDAS = (0.97, 1.03, 0.9, 1.1, 0.75, 1.25, 0.5, 1.5, 0.25, 1.75, 0.0, 2.0)
 
 
-def _profile(e, w0: float, dt: float, wmax: float, amax: float) -> float:
+def _profile(e, w0: float, dt: float, wmax: float, amax: float, ff: float = 0.0) -> float:
     """Next steer rate (rad/s) of a free heading: time-optimal rate/acceleration-limited approach to the heading
-    error ``e`` (rad; ``None``: just brake to rest). The rate is the largest from which the remaining angle can
-    still be braked, ``w = -a dt/2 + sqrt((a dt/2)^2 + 2 a |e|)``, clipped to the acceleration band; the last
-    step lands exactly (returns ``e / dt``)."""
+    error ``e`` (rad; ``None``: just brake to rest) of a goal that itself turns at ``ff`` rad/s. The rate is
+    ``ff`` plus the largest relative rate from which the error can still be braked,
+    ``-a dt/2 + sqrt((a dt/2)^2 + 2 a |e|)``, clipped to the rate limit and the acceleration band; the step
+    that reaches the goal lands exactly (returns ``e / dt``)."""
     acc_dt = amax * dt
     lo, hi = max(-wmax, w0 - acc_dt), min(wmax, w0 + acc_dt)
     if e is None:
         return min(max(0.0, lo), hi)
     half = 0.5 * acc_dt
-    want = math.copysign(min(wmax, -half + math.sqrt(half * half + 2.0 * amax * abs(e))), e)
+    want = ff + math.copysign(-half + math.sqrt(half * half + 2.0 * amax * abs(e)), e)
     w1 = min(max(want, lo), hi)
     snap = e / dt
-    if lo <= snap <= hi and abs(e) <= abs(w1) * dt + 1e-15:
+    if lo <= snap <= hi and (w1 - snap) * e >= 0.0:
         return snap
     return w1
 
@@ -87,7 +88,7 @@ class SteeringLimiter:
         *,
         flip_hysteresis: float = 10.0 * DEG,
         angles=None,
-        search_iterations: int = 12,
+        search_iterations: int = 8,
     ):
         if not isinstance(solver, IcrSolver):
             raise InputError("SteeringLimiter: solver must be an IcrSolver")
@@ -131,6 +132,11 @@ class SteeringLimiter:
         self.zero_speed = 1e-12 * self.max_drive_speed * scale
         #: ... or below this fraction of the fastest wheel of the same twist (the wheel is at the ICR)
         self.zero_rel = 1e-11
+        self._consts = (
+            self.dt, self._k_rate, self._k_acc, self._half_acc_dt, 2.0 * self.max_steer_accel, self._inv_acc_dt,
+            self.max_steer_rate, self.max_steer_accel, self.max_drive_speed, self.zero_rel,
+            self.max_drive_accel * self.dt,
+        )
         self.reset(angles)
 
     # ------------------------------------------------------------------ state
@@ -152,6 +158,7 @@ class SteeringLimiter:
         self._stopping = False
         self._goal = [None] * self.n
         self._target_peak = None
+        self._rest_goals = None
         self.fallback_ticks = 0
         self.last_excess = 0.0
 
@@ -186,26 +193,34 @@ class SteeringLimiter:
         scaled signed speeds (m/s).
         """
         b_old, s_old, w_old, goal = self._b, self._s, self._w, self._goal
-        k_rate, k_acc = self._k_rate, self._k_acc / (1.0 - margin)
-        zero = self.zero_speed
-        dt, inv_dt = self.dt, self._inv_dt
-        half, two_a, inv_acc_dt = self._half_acc_dt, 2.0 * self.max_steer_accel, self._inv_acc_dt
-        acc = self.max_drive_accel * dt * (1.0 - margin)
-        wmax, amax = self.max_steer_rate, self.max_steer_accel
-        vmax = self.max_drive_speed
+        dt, k_rate, k_acc, half, two_a, inv_acc_dt, wmax, amax, vmax, zero_rel, acc = self._consts
+        if margin:
+            k_acc /= 1.0 - margin
+        xy = self._xy
+        us = []
+        top = 0.0
+        for x, y in xy:
+            ux = vx - wz * y
+            uy = vy + wz * x
+            us.append((ux, uy))
+            m = abs(ux) + abs(uy)
+            if m > top:
+                top = m
+        zero = zero_rel * top
         g_rate = g_soft = g_env = -_INF
         k_lo, k_hi = 0.0, _INF
+        peak = 0.0
         nb = []
         ns = []
-        us = [(vx - wz * y, vy + wz * x) for x, y in self._xy]
-        zero = self.zero_rel * max(abs(ux) + abs(uy) for ux, uy in us)
-        for i, (ux, uy) in enumerate(us):
+        i = 0
+        for ux, uy in us:
             r = math.hypot(ux, uy)
             b0 = b_old[i]
+            w0 = w_old[i]
+            g = goal[i]
             if r <= zero:
                 # a wheel at the ICR has a free heading: steer it towards the heading it will need (either
                 # branch), or brake its steer rate, with the time-optimal limited profile
-                g = goal[i]
                 if g is None:
                     e = None
                 else:
@@ -214,7 +229,7 @@ class SteeringLimiter:
                         e -= _PI
                     elif e < -_HALF_PI:
                         e += _PI
-                d = _profile(e, w_old[i], dt, wmax, amax) * dt
+                d = _profile(e, w0, dt, wmax, amax) * dt
                 sig = 0.0 if r == 0.0 else ux * math.cos(b0 + d) + uy * math.sin(b0 + d)
             else:
                 d = math.atan2(uy, ux) - b0
@@ -230,53 +245,84 @@ class SteeringLimiter:
                     sig = -r
                 else:
                     sig = r
-            e = abs(d) * k_rate - 1.0
+            e = abs(d) * k_rate
             if e > g_rate:
                 g_rate = e
-            e = abs(d - w_old[i] * dt) * k_acc - 1.0
+            e = abs(d - w0 * dt) * k_acc
             if e > g_soft:
                 g_soft = e
-            g = goal[i]
             if g is not None and d != 0.0:
                 # braking envelope: after this step the wheel must still be able to stop on its goal heading
-                rem = math.fmod(g - (b0 + d), _PI)
+                rem = math.fmod(g - b0 - d, _PI)
                 if rem > _HALF_PI:
                     rem -= _PI
                 elif rem < -_HALF_PI:
                     rem += _PI
                 if rem * d >= 0.0:
-                    cap = half + math.sqrt(half * half + two_a * abs(rem))
-                    e = (abs(d) * inv_dt - cap) * inv_acc_dt
+                    e = (abs(d) / dt - half - math.sqrt(half * half + two_a * abs(rem))) * inv_acc_dt
                     if e > g_env:
                         g_env = e
             # scales keeping |k sig - s_old| <= acc and |k sig| <= vmax
             so = s_old[i]
             if sig > 0.0:
-                lo, hi = (so - acc) / sig, min((so + acc) / sig, vmax / sig)
+                lo = (so - acc) / sig
+                hi = (so + acc) / sig
+                c = vmax / sig
+                if c < hi:
+                    hi = c
+                if sig > peak:
+                    peak = sig
             elif sig < 0.0:
-                lo, hi = (so + acc) / sig, min((so - acc) / sig, -vmax / sig)
+                lo = (so + acc) / sig
+                hi = (so - acc) / sig
+                c = -vmax / sig
+                if c < hi:
+                    hi = c
+                if -sig > peak:
+                    peak = -sig
+            elif abs(so) <= acc:
+                lo, hi = 0.0, _INF
             else:
-                lo, hi = (0.0, _INF) if abs(so) <= acc else (_INF, -_INF)
+                lo, hi = _INF, -_INF
             if lo > k_lo:
                 k_lo = lo
             if hi < k_hi:
                 k_hi = hi
             nb.append(d)
             ns.append(sig)
-        want = 1.0
-        if self._target_peak is not None:
-            peak = max(abs(v) for v in ns)
-            want = self._target_peak / peak if peak > 0.0 else 1.0
+            i += 1
+        g_rate -= 1.0
+        g_soft -= 1.0
+        if margin and g_rate > -1.0:
+            # steering: keep part of the drive budget for the speed-ratio drift of continuing next tick
+            acc *= 1.0 - margin
+            k_lo, k_hi = 0.0, _INF
+            for i in range(len(ns)):
+                sig, so = ns[i], s_old[i]
+                if sig > 0.0:
+                    lo, hi = (so - acc) / sig, min((so + acc) / sig, vmax / sig)
+                elif sig < 0.0:
+                    lo, hi = (so + acc) / sig, min((so - acc) / sig, -vmax / sig)
+                elif abs(so) <= acc:
+                    lo, hi = 0.0, _INF
+                else:
+                    lo, hi = _INF, -_INF
+                if lo > k_lo:
+                    k_lo = lo
+                if hi < k_hi:
+                    k_hi = hi
+        tp = self._target_peak
+        want = (tp / peak if peak > 0.0 else 1.0) if tp is not None else 1.0
         if k_lo <= k_hi:
             k = want if k_lo <= want <= k_hi else (k_lo if k_lo > want else k_hi)
             g_drive = -1.0
         else:
             k = 0.5 * (k_lo + k_hi) if k_hi > -_INF and k_lo < _INF else 0.0
-            k = max(k, 0.0)
-            peak = max(abs(v) for v in ns)
+            if k < 0.0:
+                k = 0.0
             g_drive = (k_lo - k_hi) * peak / (2.0 * acc) if peak > 0.0 else 1.0
             g_drive = min(max(g_drive, 1e-12), 1e12)
-        if k * max(abs(v) for v in ns) <= self.zero_speed and k_lo <= 0.0:
+        if k * peak <= self.zero_speed and k_lo <= 0.0:
             k = 0.0  # a twist this small is the standstill (every heading free, all speeds exactly 0)
         if k != 1.0:
             ns = [k * v for v in ns]
@@ -313,8 +359,8 @@ class SteeringLimiter:
         dx, dy, dw = t[0] - p[0], t[1] - p[1], t[2] - p[2]
         side = 0
         for _ in range(self.search_iterations):
-            if hi - lo < 1e-6:
-                break
+            if lo > 0.0 and hi - lo < 1e-3 * hi:
+                break  # the step is known to 0.1 %
             # Illinois false position, kept away from the bracket ends
             s = lo + (hi - lo) * (g_lo / (g_lo - g_hi)) if g_hi > g_lo else 0.5 * (lo + hi)
             s = min(max(s, lo + 0.02 * (hi - lo)), hi - 0.02 * (hi - lo))
@@ -367,7 +413,8 @@ class SteeringLimiter:
             bands.append((max(x_lo, -rate_dt), min(x_hi, rate_dt)))
         lam = 1.0
         best, best_key = xi, None
-        for _ in range(4):
+        prev_lam, prev_nb = 0.0, [0.0] * self.n  # heading steps are 0 at lambda = 0 (no motion)
+        for _ in range(6):
             c = (xi[0] + lam * dxi[0], xi[1] + lam * dxi[1], xi[2] + lam * dxi[2])
             gr, ga, ge, gd, _, nb, _ = self._eval(*c)
             key = (max(gr, gd) > 0.0, max(ga, 0.0), max(ge, 0.0))
@@ -375,13 +422,15 @@ class SteeringLimiter:
                 best, best_key = c, key
             if key == (False, 0.0, 0.0) or lam == 0.0:
                 break
+            # secant model of each wheel's heading step through the last two evaluations
             lo, hi = -_INF, _INF
             for i, d in enumerate(nb):
-                if abs(d) < 1e-15:
+                slope = (d - prev_nb[i]) / (lam - prev_lam)
+                if abs(slope) < 1e-15:
                     continue
-                slope = d / lam
                 x_lo, x_hi = bands[i]
-                a, b = x_lo / slope, x_hi / slope
+                off = d - slope * lam
+                a, b = (x_lo - off) / slope, (x_hi - off) / slope
                 if a > b:
                     a, b = b, a
                 if a > lo:
@@ -398,6 +447,7 @@ class SteeringLimiter:
             new = min(max(new, 0.0), 2.0)
             if new == lam:
                 break
+            prev_lam, prev_nb = lam, nb
             lam = new
         return best
 
@@ -552,16 +602,24 @@ class SteeringLimiter:
                     aligned = False
             if aligned:
                 self._goal = goals
+                self._rest_goals = None
                 self._dxi = (0.0, 0.0, 0.0)
                 return self._moving_step(target, ud)
         # per-wheel steering profile (speeds stay 0, so the platform twist stays exactly 0)
         dt = self.dt
         wmax, amax = self.max_steer_rate, self.max_steer_accel
+        prev = self._rest_goals
         for i in range(n):
             e = None if goals[i] is None else _wrap(goals[i] - b[i])
-            w1 = _profile(e, w[i], dt, wmax, amax)
+            ff = 0.0
+            if e is not None and prev is not None and prev[i] is not None:
+                ff = _wrap(goals[i] - prev[i]) / dt
+                if abs(ff) > wmax:
+                    ff = 0.0  # the goal jumped (new target or flip): no feed-forward
+            w1 = _profile(e, w[i], dt, wmax, amax, ff)
             w[i] = w1
             b[i] = goals[i] if (e is not None and w1 == e / dt) else _wrap(b[i] + w1 * dt)
+        self._rest_goals = goals
         self._s = [0.0] * n
         self._dxi = (0.0, 0.0, 0.0)
         return self._xi

@@ -2,8 +2,10 @@
 
     minimise 1/2 z^T H z + g^T z   subject to   lo <= z <= hi,   G z <= h
 
-(z (5,), H positive definite, G (m, 5) constant across ticks). Every back-end returns ``(z, ok)``; ``ok`` is
-False when the solver reports anything but an optimal solution (the tracker then falls back, see its docs).
+(z (5,), H positive definite, G (m, 5) constant across ticks). Every back-end has ``solve(H, g, lo, hi, h)`` and
+``solve_packed(H, g, bl, bu)`` with ``bl = [lo; -1e30]``, ``bu = [hi; h]`` (the tracker fills those buffers in
+place), returning ``(z, ok)``; ``ok`` is False when the solver reports anything but an optimal solution (the
+tracker then falls back, see its docs).
 
 * ``"daqp"`` -- dense active-set (DAQP), called directly (no per-call conversion layer); exact on the
   active set, a few microseconds for this size. **Default**: fastest measured and exact (benchmarks/).
@@ -25,33 +27,42 @@ from ..errors import InputError
 BIG = 1e30
 
 
-class DaqpBackend:
-    """Dense active-set solve with DAQP (``daqp.solve``), primal tolerance ``primal_tol``."""
+class _Packed:
+    """Common helpers: bounds packed as ``bl = [lo; -BIG]``, ``bu = [hi; h]`` (one row block per constraint)."""
+
+    def __init__(self, n: int, g_rows: np.ndarray):
+        self.G = np.ascontiguousarray(g_rows, dtype=float)
+        self._n = n
+        m = self.G.shape[0]
+        self._bu = np.empty(n + m)
+        self._bl = np.empty(n + m)
+        self._bl[n:] = -BIG
+
+    def solve(self, H, g, lo, hi, h):
+        """Solve with separate bounds (see the module docstring); returns (z, ok)."""
+        n = self._n
+        self._bu[:n] = hi
+        self._bu[n:] = h
+        self._bl[:n] = lo
+        return self.solve_packed(H, g, self._bl, self._bu)
+
+
+class DaqpBackend(_Packed):
+    """Dense active-set solve with DAQP (``daqp.solve``), primal tolerance ``primal_tol``. The constraint
+    states DAQP leaves in ``sense`` warm-start the next tick."""
 
     name = "daqp"
 
     def __init__(self, n: int, g_rows: np.ndarray, primal_tol: float = 1e-10):
         import daqp
 
+        super().__init__(n, g_rows)
         self._solve = daqp.solve
-        self.G = np.ascontiguousarray(g_rows, dtype=float)
-        m = self.G.shape[0]
-        self._bu = np.empty(n + m)
-        self._bl = np.empty(n + m)
-        self._bl[n:] = -BIG
-        self._sense = np.zeros(n + m, dtype=np.int32)
-        self._n = n
+        self._sense = np.zeros(n + self.G.shape[0], dtype=np.int32)
         self.primal_tol = primal_tol
 
-    def solve(self, H, g, lo, hi, h):
-        n = self._n
-        self._bu[:n] = hi
-        self._bu[n:] = h
-        self._bl[:n] = lo
-        self._sense[:] = 0
-        x, _fval, flag, _info = self._solve(
-            H, g, self.G, self._bu, self._bl, self._sense, primal_tol=self.primal_tol
-        )
+    def solve_packed(self, H, g, bl, bu):
+        x, _fval, flag, _info = self._solve(H, g, self.G, bu, bl, self._sense, primal_tol=self.primal_tol)
         return x, flag == 1
 
 
@@ -60,14 +71,15 @@ class KktBackend(DaqpBackend):
 
     name = "kkt"
 
-    def solve(self, H, g, lo, hi, h):
+    def solve_packed(self, H, g, bl, bu):
         z = np.linalg.solve(H, -g)
-        if (z >= lo).all() and (z <= hi).all() and (self.G @ z <= h).all():
+        n = self._n
+        if (z >= bl[:n]).all() and (z <= bu[:n]).all() and (self.G @ z <= bu[n:]).all():
             return z, True
-        return super().solve(H, g, lo, hi, h)
+        return super().solve_packed(H, g, bl, bu)
 
 
-class OsqpBackend:
+class OsqpBackend(_Packed):
     """One OSQP instance kept across ticks and updated in place (OSQP >= 1.0 API)."""
 
     name = "osqp"
@@ -75,9 +87,7 @@ class OsqpBackend:
     def __init__(self, n: int, g_rows: np.ndarray, eps: float = 1e-9):
         import osqp
 
-        self.G = np.asarray(g_rows, dtype=float)
-        m = self.G.shape[0]
-        self._n = n
+        super().__init__(n, g_rows)
         # full upper-triangular pattern of P, column-major (so Px updates never change the structure)
         rows, cols = [], []
         for j in range(n):
@@ -88,25 +98,21 @@ class OsqpBackend:
         indptr = np.concatenate(([0], np.cumsum(np.arange(1, n + 1))))
         self._p_shape = (n, n)
         self._p_struct = (np.array(rows), indptr)
-        a = sp.csc_matrix(np.vstack((np.eye(n), self.G)))
-        self._l = np.empty(n + m)
-        self._u = np.empty(n + m)
-        self._l[n:] = -np.inf
-        self._A = a
+        self._A = sp.csc_matrix(np.vstack((np.eye(n), self.G)))
         self._osqp = osqp.OSQP
         self._prob = None
         self._last_px = None
         self.eps = eps
 
-    def _setup(self, px, g):
+    def _setup(self, px, g, bl, bu):
         p = sp.csc_matrix((px, self._p_struct[0], self._p_struct[1]), shape=self._p_shape)
         self._prob = self._osqp()
         self._prob.setup(
             p,
             g,
             self._A,
-            self._l,
-            self._u,
+            bl,
+            bu,
             verbose=False,
             eps_abs=self.eps,
             eps_rel=self.eps,
@@ -115,26 +121,21 @@ class OsqpBackend:
             max_iter=20000,
         )
 
-    def solve(self, H, g, lo, hi, h):
-        n = self._n
-        self._l[:n] = lo
-        self._u[:n] = hi
-        self._u[n:] = h
+    def solve_packed(self, H, g, bl, bu):
         px = H[self._tri]
         if self._prob is None:
-            self._setup(px, g)
+            self._setup(px, g, bl, bu)
+            self._last_px = px
+        elif not np.array_equal(px, self._last_px):
+            self._prob.update(q=g, l=bl, u=bu, Px=px)
             self._last_px = px
         else:
-            if not np.array_equal(px, self._last_px):
-                self._prob.update(q=g, l=self._l, u=self._u, Px=px)
-                self._last_px = px
-            else:
-                self._prob.update(q=g, l=self._l, u=self._u)
+            self._prob.update(q=g, l=bl, u=bu)
         res = self._prob.solve(raise_error=False)
         return res.x, res.info.status_val == 1
 
 
-class QpsolversBackend:
+class QpsolversBackend(_Packed):
     """``qpsolvers.solve_qp(..., solver=name)``; a fresh solver set-up on every call."""
 
     def __init__(self, n: int, g_rows: np.ndarray, solver: str):
@@ -144,16 +145,19 @@ class QpsolversBackend:
             raise InputError(
                 f"QP solver {solver!r} is not installed; available: {', '.join(qpsolvers.available_solvers)}"
             )
+        super().__init__(n, g_rows)
         self._qp = qpsolvers.solve_qp
-        self.G = np.asarray(g_rows, dtype=float)
         self.solver = solver
         self.name = f"qpsolvers:{solver}"
         tight = {"eps_abs": 1e-10, "eps_rel": 0.0}
-        self._opts = {"osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": False, "max_iter": 20000},
-                      "proxqp": tight}.get(solver, {})
+        self._opts = {
+            "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": False, "max_iter": 20000},
+            "proxqp": tight,
+        }.get(solver, {})
 
-    def solve(self, H, g, lo, hi, h):
-        x = self._qp(H, g, G=self.G, h=h, lb=lo, ub=hi, solver=self.solver, **self._opts)
+    def solve_packed(self, H, g, bl, bu):
+        n = self._n
+        x = self._qp(H, g, G=self.G, h=bu[n:], lb=bl[:n], ub=bu[:n], solver=self.solver, **self._opts)
         if x is None:
             return np.zeros(len(g)), False
         return x, True

@@ -53,6 +53,18 @@ class TrackerStatus:
     message: str
 
 
+_ZERO3 = (0.0, 0.0, 0.0)
+_ndarray = np.ndarray
+
+
+def _floats3(value) -> tuple[float, float, float]:
+    """Three plain floats from a sequence or array of 3 numbers (ValueError/TypeError otherwise)."""
+    if type(value) is _ndarray:
+        value = value.tolist()
+    a, b, c = value
+    return (float(a), float(b), float(c))
+
+
 def _channel_terms(channel) -> dict:
     """saturation_accel_mps2 = C u_sat / m and damping_per_s = b / m of a channel model (none: unused)."""
     if channel is None:
@@ -185,15 +197,15 @@ class WholeBodyTracker:
         g_plat = self.platform_limits.rows()
         self._G = np.zeros((g_plat.shape[0], NZ))
         self._G[:, :3] = g_plat
-        self._h = np.zeros(g_plat.shape[0])
-        self._zlo = np.empty(NZ)
-        self._zhi = np.empty(NZ)
+        # packed bounds shared with the back-end: bl = [zlo; -BIG], bu = [zhi; h]
+        self._bl = np.empty(NZ + g_plat.shape[0])
+        self._bu = np.empty(NZ + g_plat.shape[0])
+        self._bl[NZ:] = -1e30
+        self._zlo, self._zhi, self._h = self._bl[:NZ], self._bu[:NZ], self._bu[NZ:]
         self.solver_name = solver
         self.backend = make_backend(solver, NZ, self._G)
         self._rescue = self.backend if isinstance(self.backend, DaqpBackend) else DaqpBackend(NZ, self._G)
-        self._axis_solver = DaqpBackend(2, np.zeros((0, 2)))
-        self._reg = 1e-12 * np.eye(NZ)
-        self._h = np.zeros(g_plat.shape[0])
+        self._Nneg = -Alignment.N  # A (-N): then H = (A(-N))^T (A(-N)) and g = (A(-N))^T b, one product each
 
         if steering not in (True, False, "auto"):
             raise InputError(f"steering must be True, False or 'auto', got {steering!r}")
@@ -218,9 +230,12 @@ class WholeBodyTracker:
         # general rows G t <= h: h = h0 + S (G p), S selecting the acceleration rows
         n_w = len(self.platform_limits.wheel_xy)
         self._G3 = np.ascontiguousarray(g_plat)
-        self._h0 = self.platform_limits.rhs(np.zeros(3), g_plat, self.dt)
-        self._acc_mask = np.zeros(g_plat.shape[0])
-        self._acc_mask[8 + 8 * n_w :] = 1.0
+        self._h[:] = self.platform_limits.rhs(np.zeros(3), g_plat, self.dt)
+        acc = slice(8 + 8 * n_w, 8 + 16 * n_w)
+        self._G_acc = np.ascontiguousarray(g_plat[acc])
+        self._h_acc = self._h[acc]
+        self._h0_acc = self._h_acc.copy()
+        self._g = np.zeros(NZ)
         self._radius = float(WHEEL.radius_m)
         self.last_wheels = None
         self.last_twist = np.zeros(3)
@@ -288,10 +303,8 @@ class WholeBodyTracker:
             self._fills = [
                 (t.fill, None if t.constant_rows else self._A[sl], self._b[sl]) for t, sl in self._slices
             ]
-        AN = np.dot(self._A, self._N, out=self._AN)
-        H = np.dot(AN.T, AN, out=self._Hbuf)
-        H += self._reg
-        self._H = H
+        AN = np.dot(self._A, self._Nneg, out=self._AN)
+        self._H = np.dot(AN.T, AN, out=self._Hbuf)
 
     def step(self, q, joint_target, torso, joint_velocity=None, torso_velocity=None) -> np.ndarray:
         """One control tick: the velocity (nv,) to apply for ``dt`` (``pin.integrate(model, q, v * dt)``).
@@ -308,20 +321,10 @@ class WholeBodyTracker:
         if q.shape != self._q_shape:
             raise InputError(f"WholeBodyTracker.step: q must have shape ({lay.nq},), got {q.shape}")
         try:
-            tx, ty, tz = joint_target
-            px, py, pyaw = torso
-            tgt = (float(tx), float(ty), float(tz))
-            tor = (float(px), float(py), float(pyaw))
-            if joint_velocity is None:
-                tv = (0.0, 0.0, 0.0)
-            else:
-                tvx, tvy, tvz = joint_velocity
-                tv = (float(tvx), float(tvy), float(tvz))
-            if torso_velocity is None:
-                wv = (0.0, 0.0, 0.0)
-            else:
-                wvx, wvy, wvz = torso_velocity
-                wv = (float(wvx), float(wvy), float(wvz))
+            tgt = _floats3(joint_target)
+            tor = _floats3(torso)
+            tv = _ZERO3 if joint_velocity is None else _floats3(joint_velocity)
+            wv = _ZERO3 if torso_velocity is None else _floats3(torso_velocity)
         except (TypeError, ValueError):
             raise InputError(
                 "WholeBodyTracker.step: joint_target, torso, joint_velocity and torso_velocity must be 3 numbers "
@@ -338,16 +341,18 @@ class WholeBodyTracker:
 
         # --- kinematics ---------------------------------------------------------------------------------
         model, data, cols = self.model, self.data, self._cols
-        pin.computeJointJacobians(model, data, q)
+        # computeFrameJacobian runs the forward kinematics of the frame's support and updates data.oMf[frame]
+        J_src = pin.computeFrameJacobian(model, data, q, self._fid_src, self._lwa)
+        J_det = pin.computeFrameJacobian(model, data, q, self._fid_det, self._lwa)
         ctx.q = q
         ctx.cos, ctx.sin, ctx.yaw = c, s, math.atan2(s, c)
         ctx.base_xy = (float(q[r]), float(q[r + 1]))
         qa = q[self._axis_q].tolist()
         ctx.q_axes = qa
-        ctx.p_source = pin.updateFramePlacement(model, data, self._fid_src).translation
-        ctx.p_detector = pin.updateFramePlacement(model, data, self._fid_det).translation
-        ctx.J_source = pin.getFrameJacobian(model, data, self._fid_src, self._lwa)[:3, cols]
-        ctx.J_detector = pin.getFrameJacobian(model, data, self._fid_det, self._lwa)[:3, cols]
+        ctx.p_source = data.oMf[self._fid_src].translation
+        ctx.p_detector = data.oMf[self._fid_det].translation
+        ctx.J_source = J_src[:3, cols]
+        ctx.J_detector = J_det[:3, cols]
         ctx.target, ctx.torso, ctx.target_velocity, ctx.torso_velocity = tgt, tor, tv, wv
 
         # --- cost: sum ||A u - b||^2 with u = N z + u0 -------------------------------------------------
@@ -361,7 +366,8 @@ class WholeBodyTracker:
         # --- box constraints on z -----------------------------------------------------------------------
         u_prev = ctx.u_prev
         alo, ahi = self.axis_limits.bounds_tick(qa, u_prev[3:], dt)
-        plo, phi = self.platform_limits.box_tick(u_prev, dt)
+        # a twist the wheels realised outside the speed limits is first brought back inside them
+        plo, phi = self.platform_limits.box_tick(self.platform_limits.clip_speed(u_prev), dt)
         mode, message = "ok", ""
         conflict = (
             alo[0] > ahi[0] or alo[1] > ahi[1] or alo[2] > ahi[2] or alo[3] > ahi[3]
@@ -393,16 +399,14 @@ class WholeBodyTracker:
             # linear term g = -(A N)^T (b - A u0); G t <= h with h = h0 + [0; G_acc p]
             if dx != 0.0 or dz != 0.0:
                 u0 = np.array([0.0, 0.0, 0.0, 0.5 * dx, -0.5 * dx, 0.5 * dz, -0.5 * dz])
-                g = AN.T @ (self._A @ u0 - b)
+                g = AN.T @ (b - self._A @ u0)
             else:
-                g = -(AN.T @ b)
-            h = self._h
-            np.dot(self._G3, u_prev[:3], out=h)
-            h *= self._acc_mask
-            h += self._h0
-            z, ok = self.backend.solve(H, g, zlo, zhi, h)
+                g = np.dot(b, AN, out=self._g)
+            h_acc = np.dot(self._G_acc, u_prev[:3], out=self._h_acc)
+            h_acc += self._h0_acc
+            z, ok = self.backend.solve_packed(H, g, self._bl, self._bu)
             if not ok and self._rescue is not self.backend:
-                z, ok = self._rescue.solve(H, g, zlo, zhi, h)
+                z, ok = self._rescue.solve_packed(H, g, self._bl, self._bu)
                 mode, message = "relaxed", f"{self.backend.name} failed; solved by daqp"
             if not ok or not math.isfinite(z.sum()):
                 mode, message, z = "braking", "no QP solver succeeded", None
@@ -471,13 +475,28 @@ class WholeBodyTracker:
         return min(max(d, d_lo), d_hi)
 
     def _solve_axes(self, H, g, z, twist) -> tuple[float, float]:
-        """Axis part [v_h, v_v] of the QP with the platform twist fixed to ``twist`` (box-constrained, DAQP)."""
-        haa = np.ascontiguousarray(H[3:, 3:])
-        ga = g[3:] + H[3:, :3] @ np.asarray(twist)
-        za, ok = self._axis_solver.solve(haa, ga, self._zlo[3:], self._zhi[3:], np.zeros(0))
-        if not ok:
-            return float(z[3]), float(z[4])
-        return (
-            min(max(float(za[0]), self._zlo[3]), self._zhi[3]),
-            min(max(float(za[1]), self._zlo[4]), self._zhi[4]),
-        )
+        """Axis part [v_h, v_v] of the QP with the platform twist fixed to ``twist``: a 2-variable box QP,
+        solved exactly (interior minimiser, else the best of the four edge minimisers; a convex QP on a
+        rectangle attains its minimum in one of these)."""
+        h00, h01, h11 = float(H[3, 3]), float(H[3, 4]), float(H[4, 4])
+        tw0, tw1, tw2 = twist
+        g0 = float(g[3] + H[3, 0] * tw0 + H[3, 1] * tw1 + H[3, 2] * tw2)
+        g1 = float(g[4] + H[4, 0] * tw0 + H[4, 1] * tw1 + H[4, 2] * tw2)
+        lo0, lo1, hi0, hi1 = self._zlo[3], self._zlo[4], self._zhi[3], self._zhi[4]
+        det = h00 * h11 - h01 * h01
+        x0 = (-h11 * g0 + h01 * g1) / det
+        x1 = (h01 * g0 - h00 * g1) / det
+        if lo0 <= x0 <= hi0 and lo1 <= x1 <= hi1:
+            return x0, x1
+        best, cost = None, math.inf
+        for fixed0 in (lo0, hi0):  # x0 on an edge, x1 minimised then clipped
+            y1 = min(max(-(g1 + h01 * fixed0) / h11, lo1), hi1)
+            c = 0.5 * (h00 * fixed0 * fixed0 + 2.0 * h01 * fixed0 * y1 + h11 * y1 * y1) + g0 * fixed0 + g1 * y1
+            if c < cost:
+                best, cost = (fixed0, y1), c
+        for fixed1 in (lo1, hi1):
+            y0 = min(max(-(g0 + h01 * fixed1) / h00, lo0), hi0)
+            c = 0.5 * (h00 * y0 * y0 + 2.0 * h01 * y0 * fixed1 + h11 * fixed1 * fixed1) + g0 * y0 + g1 * fixed1
+            if c < cost:
+                best, cost = (y0, fixed1), c
+        return best

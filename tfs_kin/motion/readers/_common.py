@@ -72,7 +72,7 @@ def numeric_table(
         text = _EMPTY_FIELD.sub("nan", text)
     try:
         data = np.loadtxt(io.StringIO(text), delimiter=delimiter, dtype=float, ndmin=2, comments=None)
-        ok = data.shape[1] == ncols
+        ok = data.shape == (len(lines), ncols)  # loadtxt skips blank lines: a row count mismatch is an error
     except ValueError:
         ok = False
     if not ok:
@@ -93,6 +93,8 @@ def _has_empty_field(text: str) -> bool:
 
 def _locate_error(lines, path, first_line_no, ncols, delimiter) -> None:
     for k, line in enumerate(lines):
+        if not line.strip():
+            raise MotionFormatError("empty data line", path, first_line_no + k)
         fields = line.split(delimiter) if delimiter is not None else line.split()
         if delimiter == "\t" and len(fields) > ncols and not any(f.strip() for f in fields[ncols:]):
             fields = fields[:ncols]

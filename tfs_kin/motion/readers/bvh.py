@@ -119,7 +119,11 @@ def _parse_hierarchy(lines: list[str], path: Path) -> tuple[list[_Joint], int]:
             valid = {f"{a}{k}" for a in "XYZ" for k in ("position", "rotation")}
             if n != len(names) or any(c not in valid for c in names):
                 raise MotionFormatError(f"CHANNELS count {n} does not match {names}", path, ln)
+            if len(set(names)) != len(names):
+                raise MotionFormatError(f"repeated channel in {names}", path, ln)
             j = joints[stack[-1]]
+            if j.channels:
+                raise MotionFormatError(f"second CHANNELS line for joint {j.name!r}", path, ln)
             j.channels = names
             j.first_channel = n_channels
             n_channels += n

@@ -60,6 +60,7 @@ class AxisBoxLimits:
         object.__setattr__(self, "_hi", [float(x) for x in self.upper_m])
         object.__setattr__(self, "_v", [float(x) for x in self.speed_mps])
         object.__setattr__(self, "_a", [float(x) for x in self.accel_mps2])
+        object.__setattr__(self, "_tick_consts", {})
 
     def bounds(self, q_axes, prev_v, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """(lo, hi) velocity bounds (..., 4) from positions q_axes and previous velocities prev_v (..., 4)."""
@@ -75,19 +76,24 @@ class AxisBoxLimits:
 
     def bounds_tick(self, q_axes, prev_v, dt: float) -> tuple[list, list]:
         """:meth:`bounds` for one state, on plain floats (the 1 kHz hot path; tested equal to :meth:`bounds`)."""
+        consts = self._tick_consts.get(dt)
+        if consts is None:
+            consts = [
+                (a * dt, (a * dt) ** 2, 2.0 * a, lo, hi, v)
+                for a, lo, hi, v in zip(self._a, self._lo, self._hi, self._v, strict=True)
+            ]
+            self._tick_consts[dt] = consts
+        sqrt = math.sqrt
         lo_out, hi_out = [], []
-        for i in range(4):
-            a = self._a[i]
-            adt = a * dt
-            q = q_axes[i]
-            p = prev_v[i]
-            room_hi = self._hi[i] - q
-            room_lo = q - self._lo[i]
-            brake_hi = math.sqrt(adt * adt + 2.0 * a * (room_hi if room_hi > 0.0 else 0.0)) - adt
-            brake_lo = adt - math.sqrt(adt * adt + 2.0 * a * (room_lo if room_lo > 0.0 else 0.0))
-            vmax = self._v[i]
-            hi_out.append(min(vmax, p + adt, brake_hi))
-            lo_out.append(max(-vmax, p - adt, brake_lo))
+        for (adt, adt2, two_a, lo, hi, vmax), q, p in zip(consts, q_axes, prev_v, strict=False):
+            room_hi = hi - q
+            room_lo = q - lo
+            b_hi = sqrt(adt2 + two_a * room_hi) - adt if room_hi > 0.0 else 0.0
+            b_lo = adt - sqrt(adt2 + two_a * room_lo) if room_lo > 0.0 else 0.0
+            up = p + adt
+            dn = p - adt
+            hi_out.append(min(vmax if vmax < up else up, b_hi))
+            lo_out.append(max(-vmax if -vmax > dn else dn, b_lo))
         return lo_out, hi_out
 
     def brake(self, prev_v, dt: float) -> np.ndarray:

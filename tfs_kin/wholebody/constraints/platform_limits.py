@@ -135,6 +135,11 @@ class PlatformLimits:
         lo.append(max(p - step, -self.yaw_rate_rps))
         return lo, hi
 
+    def clip_speed(self, twist) -> list:
+        """The first three entries of ``twist`` clipped to the speed and yaw-rate limits (plain floats)."""
+        v, w = self.speed_mps, self.yaw_rate_rps
+        return [min(max(float(twist[0]), -v), v), min(max(float(twist[1]), -v), v), min(max(float(twist[2]), -w), w)]
+
     def brake(self, prev_twist, dt: float) -> np.ndarray:
         """One tick of braking: ``(1 - s) p`` with the largest s <= 1 that keeps every acceleration limit."""
         p = np.asarray(prev_twist, dtype=float)

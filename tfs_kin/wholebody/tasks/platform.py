@@ -39,7 +39,7 @@ class PlatformTask:
     def __init__(
         self,
         offset_xy,
-        weights: tuple[float, float, float] = (0.1, 0.1, 0.1),
+        weights: tuple[float, float, float] = (10.0, 10.0, 10.0),
         gain: float = 2.0,
         heading_gain: float = 2.0,
     ):

@@ -1,0 +1,95 @@
+"""The ``tfs-kin linear`` study and command: the seed's experiments reproduced in simulation."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import tfs_kin as tk
+from tfs_kin.cli.main import main
+from tfs_kin.studies import linear
+
+
+def test_run_reports_the_schema_and_what_it_used():
+    r = linear.run("platform-walk", "coupled", "walk-calibrated")
+    d = r.to_dict()
+    assert d["schema"] == "tfs-kin/1" and d["study"] == "linear"
+    assert d["inputs"]["params"] == "walk-calibrated" and d["inputs"]["scheme"] == "coupled"
+    assert d["inputs"]["experiment"] == "platform" and "described walk" in d["inputs"]["motion"]
+    for key in ("joint_error_max_mm", "subject_error_max_mm", "alignment_dev_max_mm", "effort_max_pct",
+                "travel_used_mm", "constraint_violations"):  # fmt: skip
+        assert key in d["metrics"]
+    assert d["timing"]["realtime_factor"] > 0
+    assert d["seed_figures"]["subject_error_max_mm"] == pytest.approx(200.0)
+
+
+def test_platform_walk_identified_vs_walk_calibrated():
+    ident = linear.run("platform-walk", params="identified").metrics["subject_error_max_mm"]
+    walk = linear.run("platform-walk", params="walk-calibrated").metrics["subject_error_max_mm"]
+    assert ident > 1000.0  # SPEC: G_pCL cannot follow a 1 m/s walk (~1.17 m)
+    assert 150.0 < walk < 300.0  # the grey-box set reproduces the seed's ~200 mm bound
+
+
+def test_vertical_axis_tracks_walk_and_stairs_far_better_than_the_horizontal():
+    vert = linear.run("gait", experiment="vertical").metrics
+    horiz = linear.run("gait", experiment="horizontal").metrics
+    assert vert["joint_error_z_max_mm"] < 0.2 * horiz["joint_error_x_max_mm"]
+    assert vert["joint_error_z_max_mm"] < 40.0  # within the field of view (FIELD_OF_VIEW_ERROR_M)
+    for act in ("step-up", "step-down"):
+        m = linear.run(act).metrics
+        assert m["joint_error_z_max_mm"] < 40.0 and m["effort_max_pct"]["lz"] < 100.0
+        assert m["constraint_violations"] == 0
+
+
+def test_tito_inverted_improves_axis_average_and_schemes_are_recorded():
+    res = {s: linear.run("gait", s, "walk-calibrated", experiment="tito", speed_mps=0.8).metrics
+           for s in ("coupled", "simplified", "inverted", "ideal")}  # fmt: skip
+    # seed 8.4: the inverted scheme tracks the axis slightly better on average
+    assert res["inverted"]["channel_error_mean_mm"]["lx"] < res["coupled"]["channel_error_mean_mm"]["lx"]
+    # for this mechanical plant the ideal decoupler with Q = the uncoupled models IS the simplified one
+    assert res["ideal"]["subject_error_max_mm"] == pytest.approx(res["simplified"]["subject_error_max_mm"], rel=1e-6)
+
+
+def test_mimo_alignment_and_vertical_decoupled():
+    m = linear.run("gait", "inverted", "walk-calibrated", speed_mps=0.8).metrics
+    assert m["alignment_dev_max_mm"] is not None and m["alignment_dev_max_mm"] > 0.0
+    assert m["joint_error_z_max_mm"] < 40.0
+    assert set(m["effort_max_pct"]) == {"platform", "rx", "lx", "rz", "lz"}
+
+
+def test_virtual_step_alignment_within_seed_bound():
+    for kind in ("sensor", "master-slave"):
+        m = linear.run("virtual-step", alignment_kind=kind).metrics
+        assert 0.0 < m["alignment_dev_max_mm"] < 3.0
+
+
+def test_bad_input_is_typed():
+    with pytest.raises(tk.InputError):
+        linear.run("moonwalk")
+    with pytest.raises(tk.InputError):
+        linear.run("gait", "magic")
+    with pytest.raises(tk.InputError):
+        linear.run("virtual-step", experiment="mimo")
+    with pytest.raises(tk.InputError):
+        linear.run("step-up", speed_mps=1.0)
+
+
+def test_cli_linear_json_and_errors(tmp_path, capsys):
+    out = tmp_path / "lin.json"
+    code = main(["linear", "--activity", "virtual-step", "--json", str(out)])
+    assert code == 0
+    data = json.loads(out.read_text())
+    assert data["schema"] == "tfs-kin/1" and data["inputs"]["experiment"] == "alignment"
+    assert "alignment_dev_max_mm" in capsys.readouterr().out
+    assert main(["linear", "--activity", "gait", "--height-in", "5"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error" in err
+
+
+def test_plot_writes_png(tmp_path):
+    res, _, _ = linear.simulate("step-up")
+    p = linear.plot_result(res, tmp_path / "f.png", title="step up")
+    assert p.exists() and p.stat().st_size > 1000
+    assert np.all(np.isfinite(res.error))

@@ -1,0 +1,228 @@
+"""Feasibility bound: the smallest tracking error any controller could reach on the same plant with perfect
+preview of the whole motion (issue 9, item 4), as linear programs solved by HiGHS (``scipy.optimize.linprog``).
+
+The plant is discretised exactly (zero-order hold, step ``h``) channel by channel, ``m x'' + b x' = F``, with
+the forces boxed by the amplifier saturation ``|F| <= C u_max``. Each program minimises the largest error
+``t`` over the horizon (min-max written as an LP: ``-t <= e_k <= t``):
+
+* **joint, image x** -- the platform (world x and y, total mass, identified damping, one force box per world
+  axis) and the detector-side horizontal axis along the torso heading ``h_k`` (its reaction to the platform's
+  acceleration included, travel limited to the soft limits); error ``e_k = (j_k - p_k) . h_k - x_bc - a_k``,
+  with the subject kept between the wings (lateral chest offset within ``lateral_m``);
+* **joint, image z** -- the vertical axis (gravity compensated, eq 32 saturation) under the joint height;
+* **subject** -- the chest standoff error along the laser line (platform only), lateral offset constrained.
+
+Relaxations, so the figures are lower bounds of what the simulated loop can achieve (up to the ZOH step): one
+force box per world axis instead of the per-wheel budget, the platform's yaw taken equal to the torso heading
+(its own error is reported separately), centripetal terms of the axes neglected, no sensor noise or latency.
+When the achieved error is close to the bound the hardware is the limit; far above it, the controller is.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import sparse
+from scipy.optimize import linprog
+
+from ..errors import InfeasibleError
+
+#: half-width the chest may move sideways between the wings (m): assumption, wing gap 1.0 m minus a 0.5 m
+#: wide torso
+LATERAL_M = 0.25
+
+
+def _zoh(m: float, b: float, h: float):
+    """Exact ZOH of m x'' + b x' = F over h: x+ = A x + B F with x = (p, v)."""
+    beta = b / m
+    e = math.exp(-beta * h)
+    g = (1.0 - e) / beta
+    A = np.array([[1.0, g], [0.0, e]])
+    B = np.array([(h - g) / b, (1.0 - e) / b])
+    return A, B
+
+
+class _LP:
+    """Tiny sparse LP builder: named variable blocks, equality and inequality rows."""
+
+    def __init__(self):
+        self.n = 0
+        self.lo: list = []
+        self.hi: list = []
+        self.eq: list = []  # (cols, vals, rhs)
+        self.ub: list = []
+
+    def var(self, size, lo=-np.inf, hi=np.inf):
+        idx = np.arange(self.n, self.n + size)
+        self.n += size
+        self.lo.append(np.broadcast_to(np.asarray(lo, dtype=float), (size,)).copy())
+        self.hi.append(np.broadcast_to(np.asarray(hi, dtype=float), (size,)).copy())
+        return idx
+
+    def add_eq(self, cols, vals, rhs):
+        self.eq.append((np.asarray(cols), np.asarray(vals, dtype=float), np.asarray(rhs, dtype=float)))
+
+    def add_ub(self, cols, vals, rhs):
+        self.ub.append((np.asarray(cols), np.asarray(vals, dtype=float), np.asarray(rhs, dtype=float)))
+
+    @staticmethod
+    def _mat(rows, n):
+        if not rows:
+            return None, None
+        r, c, v, b = [], [], [], []
+        off = 0
+        for cols, vals, rhs in rows:
+            k = rhs.size
+            rr = np.repeat(np.arange(k), cols.shape[1]) if cols.ndim == 2 else np.arange(k)
+            r.append(rr + off)
+            c.append(cols.reshape(-1))
+            v.append(vals.reshape(-1))
+            b.append(rhs.reshape(-1))
+            off += k
+        A = sparse.csr_matrix((np.concatenate(v), (np.concatenate(r), np.concatenate(c))), shape=(off, n))
+        return A, np.concatenate(b)
+
+    def solve(self, objective_index, slack=None):
+        c = np.zeros(self.n)
+        c[objective_index] = 1.0
+        if slack is not None:
+            c[slack] = 10.0  # the subject leaving the gap weighs 10x the tracking error
+        A_eq, b_eq = self._mat(self.eq, self.n)
+        A_ub, b_ub = self._mat(self.ub, self.n)
+        bounds = np.column_stack([np.concatenate(self.lo), np.concatenate(self.hi)])
+        res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+        if res.status != 0:
+            raise InfeasibleError(f"feasibility bound: LP not solved ({res.message})")
+        return res.x
+
+
+def _dyn(lp, p, v, F, A, B, extra=None):
+    """Rows p[k+1] = A00 p + A01 v + B0 F (+ extra), v[k+1] = A11 v + B1 F (+ extra) for k = 0..N-1."""
+    N = F.size
+    k = np.arange(N)
+    cols = np.stack([p[k + 1], p[k], v[k], F[k]], axis=1)
+    vals = np.tile([1.0, -A[0, 0], -A[0, 1], -B[0]], (N, 1))
+    rhs_p = np.zeros(N)
+    cols_v = np.stack([v[k + 1], v[k], F[k]], axis=1)
+    vals_v = np.tile([1.0, -A[1, 1], -B[1]], (N, 1))
+    rhs_v = np.zeros(N)
+    if extra is not None:  # extra = (cols (N, m), vals_p (N, m), vals_v (N, m))
+        ec, ep, ev = extra
+        cols = np.hstack([cols, ec])
+        vals = np.hstack([vals, -ep])
+        cols_v = np.hstack([cols_v, ec])
+        vals_v = np.hstack([vals_v, -ev])
+    lp.add_eq(cols, vals, rhs_p)
+    lp.add_eq(cols_v, vals_v, rhs_v)
+
+
+def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
+    """Lower bounds (mm) of the joint (image x, z, norm) and subject errors for the run's motion and plant.
+
+    ``mot``: :class:`~tfs_kin.studies.follow_motion.SubjectMotion` (perfect preview), ``plant``:
+    :class:`tfs_kin.plant.PlanarPlant` (channels, masses, travel), ``geo``:
+    :class:`~tfs_kin.studies.follow_control.StationGeometry`. Returns ``joint_error_max_mm``,
+    ``joint_error_x_max_mm``, ``joint_error_z_max_mm``, ``subject_error_max_mm`` (all lower bounds),
+    ``lateral_excess_mm`` (how far the chest must leave the +-LATERAL_M corridor at best; 0 when it can stay) and
+    ``step_s``. Raises :class:`~tfs_kin.errors.InfeasibleError` if HiGHS fails.
+    """
+    dt = float(mot.t[1] - mot.t[0])
+    if step_s is None:  # 20 ms, coarser for long motions so that an LP has at most ~500 steps
+        step_s = max(0.02, mot.duration_s / 500.0)
+    stride = max(1, int(round(step_s / dt)))
+    idx = np.arange(0, mot.t.size, stride)
+    h = stride * dt
+    j = mot.joint[idx]
+    ch = mot.chest[idx]
+    yaw = mot.torso[idx, 2]
+    hx, hy = np.cos(yaw), np.sin(yaw)
+    nx, ny = -hy, hx
+    N = idx.size - 1
+    M = plant._mass() + np.diag(plant.armature)
+    m_tot, m_a = float(M[0, 0]), float(M[4, 4])
+    p_ch = plant.channels["platform"]
+    Fp = p_ch.force_per_volt_n * max(abs(v) for v in p_ch.saturation_v)
+    Ap, Bp = _zoh(m_tot, p_ch.damping_n_s_per_m, h)
+    lx = plant.channels["lx"]
+    Aa, Ba = _zoh(m_a, lx.damping_n_s_per_m, h)
+    Fa = lx.force_per_volt_n * max(abs(v) for v in lx.saturation_v)
+    # initial state: on station, moving with the subject (as the simulation starts)
+    st0 = geo.station(mot.torso[0], mot.joint[0])
+    st1 = geo.station(mot.torso[idx[1]], mot.joint[idx[1]])
+    v0 = (st1 - st0) / h
+    cx0, cy0 = geo.chest_xy
+
+    def platform(lp):
+        px, py = lp.var(N + 1), lp.var(N + 1)
+        vx, vy = lp.var(N + 1), lp.var(N + 1)
+        Fx, Fy = lp.var(N, -Fp, Fp), lp.var(N, -Fp, Fp)
+        _dyn(lp, px, vx, Fx, Ap, Bp)
+        _dyn(lp, py, vy, Fy, Ap, Bp)
+        for var, val in ((px, st0[0]), (py, st0[1]), (vx, v0[0]), (vy, v0[1])):
+            lp.add_eq(np.array([var[0]]), [1.0], [val])
+        # lateral chest offset between the wings: |(c - p) . n - cy0| <= LATERAL_M + s (s >= 0 penalised: where
+        # the drives cannot keep the subject in the gap at all, the bound still exists and says so)
+        sl = lp.var(1, 0.0)
+        cols = np.stack([px, py, np.full(N + 1, sl[0])], axis=1)
+        lat0 = ch[:, 0] * nx + ch[:, 1] * ny - cy0
+        one = np.ones(N + 1)
+        lp.add_ub(cols, np.stack([-nx, -ny, -one], axis=1), LATERAL_M - lat0)
+        lp.add_ub(cols, np.stack([nx, ny, -one], axis=1), LATERAL_M + lat0)
+        lp.slack = sl
+        return px, py, vx, vy
+
+    out = {"step_s": h}
+    # --- subject: standoff error along the laser line ----------------------------------------------------
+    lp = _LP()
+    px, py, _, _ = platform(lp)
+    t = lp.var(1, 0.0)
+    # chest base-x = (c - p) . h ; standoff error = cx0 - chest base-x  (cx0 = laser x - standoff)
+    base = cx0 - (ch[:, 0] * hx + ch[:, 1] * hy)
+    cols = np.stack([px, py, np.full(N + 1, t[0])], axis=1)
+    lp.add_ub(cols, np.stack([hx, hy, -np.ones(N + 1)], axis=1), -base)
+    lp.add_ub(cols, np.stack([-hx, -hy, -np.ones(N + 1)], axis=1), base)
+    x = lp.solve(t, lp.slack)
+    out["subject_error_max_mm"] = float(x[t[0]] * 1e3)
+    out["lateral_excess_mm"] = float(x[lp.slack[0]] * 1e3)
+
+    # --- joint, image x: platform + horizontal axis -------------------------------------------------------
+    lp = _LP()
+    px, py, vx, vy = platform(lp)
+    a = lp.var(N + 1, geo.axis_lo[1], geo.axis_hi[1])
+    va = lp.var(N + 1)
+    Fa_v = lp.var(N, -Fa, Fa)
+    # axis reaction to the platform's acceleration along h: input -m_a (v[k+1] - v[k]) . h / h
+    k = np.arange(N)
+    ec = np.stack([vx[k + 1], vx[k], vy[k + 1], vy[k]], axis=1)
+    w = np.stack([hx[:-1], -hx[:-1], hy[:-1], -hy[:-1]], axis=1) * (-m_a / h)
+    _dyn(lp, a, va, Fa_v, Aa, Ba, extra=(ec, w * Ba[0], w * Ba[1]))
+    lp.add_eq(np.array([a[0]]), [1.0], [st0[4]])
+    lp.add_eq(np.array([va[0]]), [1.0], [v0[4]])
+    t = lp.var(1, 0.0)
+    e0 = j[:, 0] * hx + j[:, 1] * hy - geo.bc_x0  # e = e0 - p . h - a
+    cols = np.stack([px, py, a, np.full(N + 1, t[0])], axis=1)
+    lp.add_ub(cols, np.stack([-hx, -hy, -np.ones(N + 1), -np.ones(N + 1)], axis=1), -e0)
+    lp.add_ub(cols, np.stack([hx, hy, np.ones(N + 1), -np.ones(N + 1)], axis=1), e0)
+    bx = float(lp.solve(t, lp.slack)[t[0]])
+
+    # --- joint, image z: vertical axis ------------------------------------------------------------------
+    lz = plant.channels["lz"]
+    m_z = float(M[6, 6])
+    Az, Bz = _zoh(m_z, lz.damping_n_s_per_m, h)
+    lp = _LP()
+    z = lp.var(N + 1, geo.axis_lo[3], geo.axis_hi[3])
+    vz = lp.var(N + 1)
+    Fz = lp.var(N, lz.force_per_volt_n * lz.saturation_v[0], lz.force_per_volt_n * lz.saturation_v[1])
+    _dyn(lp, z, vz, Fz, Az, Bz)
+    lp.add_eq(np.array([z[0]]), [1.0], [st0[6]])
+    lp.add_eq(np.array([vz[0]]), [1.0], [v0[6]])
+    t = lp.var(1, 0.0)
+    cols = np.stack([z, np.full(N + 1, t[0])], axis=1)
+    lp.add_ub(cols, np.stack([-np.ones(N + 1), -np.ones(N + 1)], axis=1), -j[:, 2])
+    lp.add_ub(cols, np.stack([np.ones(N + 1), -np.ones(N + 1)], axis=1), j[:, 2])
+    bz = float(lp.solve(t)[t[0]])
+    out["joint_error_x_max_mm"] = bx * 1e3
+    out["joint_error_z_max_mm"] = bz * 1e3
+    out["joint_error_max_mm"] = max(bx, bz) * 1e3
+    return out
