@@ -25,7 +25,7 @@ from tfs_kin.trajectories import OnlineSmoother, plan
 DOFS = 4
 DT = 1.0 / params.RATES.control_hz
 TICKS = 20_000
-REPEATS = 9
+REPEATS = 15
 L = params.LIMITS
 VMAX = [L.horizontal_speed_mps, L.horizontal_speed_mps, L.vertical_speed_mps, L.vertical_speed_mps]
 AMAX = [L.horizontal_accel_mps2, L.horizontal_accel_mps2, L.vertical_accel_mps2, L.vertical_accel_mps2]

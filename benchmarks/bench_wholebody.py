@@ -3,10 +3,12 @@
 Run:  .venv/bin/python benchmarks/bench_wholebody.py [--ticks N]
 
 Scenario: the subject speeds up to 1.2 m/s walking straight, then turns into a curve (0.1 rad/s), the knee
-swinging +-0.15 m along the walking direction and +-0.05 m vertically at 1 Hz. The states q_k and targets of one closed-loop rollout
-(default tracker) are replayed for every contender, so all solve the same problems on the same model.
+swinging +-0.15 m along the walking direction and +-0.05 m vertically at 1 Hz. The states q_k and targets
+of one closed-loop rollout (default tracker) are replayed for every contender, so all solve the same problems
+on the same model. The contenders take turns tick by tick (a changing load hits all alike).
 
-Our tick = inputs + kinematics + Jacobians + QP assembly + solve + wheels (SteeringLimiter) + output.
+Our tick = inputs + kinematics + Jacobians + QP assembly + solve + wheels (SteeringLimiter) + output; the
+tracker without its wheel limiter is timed too, to show the wheels' share.
 Pink's tick = Configuration.update(q) (kinematics, Jacobians) + set_target + solve_ik, with the same frames
 (xray_source, xray_detector: x and z position costs; base_link: x, y position and yaw costs), the same gains
 (fraction of the error per tick = gain * dt), the same alignment equalities (JointCouplingTask constraints
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import time
 import warnings
 
@@ -64,68 +67,87 @@ def scenario(tfs, ticks: int):
     return rows, trk.report()
 
 
-def time_ours(tfs, rows, solver: str):
-    trk = WholeBodyTracker(tfs, dt=DT, solver=solver)
-    wall, cpu = [], []
-    for q, joint, torso, jvel, tvel, _v in rows:
-        t0, c0 = time.perf_counter_ns(), time.process_time_ns()
-        trk.step(q, joint, torso, jvel, tvel)
-        wall.append(time.perf_counter_ns() - t0)
-        cpu.append(time.process_time_ns() - c0)
-    return np.median(wall) / 1e3, np.median(cpu) / 1e3
+class Ours:
+    """Our tracker replaying the scenario (its own wheel limiter state, so wheels are part of the tick)."""
+
+    def __init__(self, tfs, solver: str, steering: bool = True):
+        self.trk = WholeBodyTracker(tfs, dt=DT, solver=solver, steering=steering)
+
+    def tick(self, row):
+        q, joint, torso, jvel, tvel, _v = row
+        self.trk.step(q, joint, torso, jvel, tvel)
 
 
-def time_pink(tfs, rows, solver: str, **solver_kwargs):
-    import pink
-    from pink.limits import AccelerationLimit, ConfigurationLimit, VelocityLimit
-    from pink.tasks import FrameTask, JointCouplingTask, JointVelocityTask, LinearHolonomicTask
+class Pink:
+    """Pink's solve_ik on the same task (see the module docstring)."""
 
-    model = tfs.model
-    trk = WholeBodyTracker(tfs, dt=DT)  # only for the task weights/gains and the station geometry
-    conf = pink.Configuration(model, model.createData(), rows[0][0])
-    wb, kb = trk.beam.weight, trk.beam.gain
-    src = FrameTask("xray_source", position_cost=[wb, 0.0, wb], orientation_cost=0.0, gain=kb * DT)
-    det = FrameTask("xray_detector", position_cost=[wb, 0.0, wb], orientation_cost=0.0, gain=kb * DT)
-    wp = trk.platform.sqrt_w**2
-    base = FrameTask(
-        "base_link", position_cost=[wp[0], wp[1], 0.0], orientation_cost=[0.0, 0.0, wp[2]], gain=trk.platform.gain * DT
-    )
-    sel = np.zeros((2, model.nv))
-    sel[0, tfs.v_index("rx")] = sel[1, tfs.v_index("lx")] = 1.0
-    posture = LinearHolonomicTask(sel, np.zeros(2), tfs.neutral(), cost=math.sqrt(1e-3), gain=DT)
-    smooth = JointVelocityTask(cost=math.sqrt(trk.smoothness.weight))
-    cons = [
-        JointCouplingTask(["rx", "lx"], [1.0, -1.0], 1.0, conf),
-        JointCouplingTask(["rz", "lz"], [1.0, -1.0], 1.0, conf),
-    ]
-    acc = np.full(model.nv, 50.0)
-    for a in ("rx", "lx"):
-        acc[tfs.v_index(a)] = LIMITS.horizontal_accel_mps2
-    for a in ("rz", "lz"):
-        acc[tfs.v_index(a)] = LIMITS.vertical_accel_mps2
-    acc[:3] = (LIMITS.platform_accel_mps2, LIMITS.platform_accel_mps2, LIMITS.platform_yaw_accel_rps2)
-    acc_limit = AccelerationLimit(model, acc)
-    limits = [ConfigurationLimit(model), VelocityLimit(model), acc_limit]
-    tasks = [src, det, base, posture, smooth]
-    wall, cpu = [], []
-    v_prev = np.zeros(model.nv)
-    for q, joint, torso, jvel, tvel, v_ours in rows:
-        t0, c0 = time.perf_counter_ns(), time.process_time_ns()
-        conf.update(q)
-        rot = conf.get_transform_frame_to_world("base_link").rotation
+    def __init__(self, tfs, first_q, solver: str, **solver_kwargs):
+        import pink
+        from pink.limits import AccelerationLimit, ConfigurationLimit, VelocityLimit
+        from pink.tasks import FrameTask, JointCouplingTask, JointVelocityTask, LinearHolonomicTask
+
+        self.pink, self.solver, self.kwargs = pink, solver, solver_kwargs
+        model = tfs.model
+        trk = WholeBodyTracker(tfs, dt=DT)  # for the task weights/gains and the station geometry only
+        self.platform = trk.platform
+        self.conf = pink.Configuration(model, model.createData(), first_q)
+        wb, kb = trk.beam.weight, trk.beam.gain
+        self.src = FrameTask("xray_source", position_cost=[wb, 0.0, wb], orientation_cost=0.0, gain=kb * DT)
+        self.det = FrameTask("xray_detector", position_cost=[wb, 0.0, wb], orientation_cost=0.0, gain=kb * DT)
+        wp = trk.platform.sqrt_w**2
+        self.base = FrameTask(
+            "base_link",
+            position_cost=[wp[0], wp[1], 0.0],
+            orientation_cost=[0.0, 0.0, wp[2]],
+            gain=trk.platform.gain * DT,
+        )
+        sel = np.zeros((2, model.nv))
+        sel[0, tfs.v_index("rx")] = sel[1, tfs.v_index("lx")] = 1.0
+        posture = LinearHolonomicTask(sel, np.zeros(2), tfs.neutral(), cost=math.sqrt(1e-3), gain=DT)
+        self.smooth = JointVelocityTask(cost=math.sqrt(trk.smoothness.weight))
+        self.cons = [
+            JointCouplingTask(["rx", "lx"], [1.0, -1.0], 1.0, self.conf),
+            JointCouplingTask(["rz", "lz"], [1.0, -1.0], 1.0, self.conf),
+        ]
+        acc = np.full(model.nv, 50.0)
+        for a in ("rx", "lx"):
+            acc[tfs.v_index(a)] = LIMITS.horizontal_accel_mps2
+        for a in ("rz", "lz"):
+            acc[tfs.v_index(a)] = LIMITS.vertical_accel_mps2
+        acc[:3] = (LIMITS.platform_accel_mps2, LIMITS.platform_accel_mps2, LIMITS.platform_yaw_accel_rps2)
+        self.acc_limit = AccelerationLimit(model, acc)
+        self.limits = [ConfigurationLimit(model), VelocityLimit(model), self.acc_limit]
+        self.tasks = [self.src, self.det, self.base, posture, self.smooth]
+        self.v_prev = np.zeros(model.nv)
+
+    def tick(self, row):
+        q, joint, torso, jvel, _tvel, v_ours = row
+        self.conf.update(q)
+        rot = self.conf.get_transform_frame_to_world("base_link").rotation
         aim = joint + jvel * DT  # the predicted target at t + dt
-        src.set_target(pin.SE3(rot, aim))
-        det.set_target(pin.SE3(rot, aim))
-        sx, sy, syaw = trk.platform.station(torso)
-        base.set_target(pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, syaw), np.array([sx, sy, 0.0])))
-        smooth.set_target(v_prev[3:], DT)
-        acc_limit.set_last_integration(v_prev, DT)
-        pink.solve_ik(conf, tasks, DT, solver=solver, limits=limits, constraints=cons, safety_break=False,
-                      **solver_kwargs)
-        wall.append(time.perf_counter_ns() - t0)
-        cpu.append(time.process_time_ns() - c0)
-        v_prev = v_ours
-    return np.median(wall) / 1e3, np.median(cpu) / 1e3
+        self.src.set_target(pin.SE3(rot, aim))
+        self.det.set_target(pin.SE3(rot, aim))
+        sx, sy, syaw = self.platform.station(torso)
+        self.base.set_target(pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, syaw), np.array([sx, sy, 0.0])))
+        self.smooth.set_target(self.v_prev[3:], DT)
+        self.acc_limit.set_last_integration(self.v_prev, DT)
+        self.pink.solve_ik(self.conf, self.tasks, DT, solver=self.solver, limits=self.limits,
+                           constraints=self.cons, safety_break=False, **self.kwargs)
+        self.v_prev = v_ours
+
+
+def run_interleaved(contenders: dict, rows) -> dict:
+    """Medians (wall us, cpu us) per contender; the contenders take turns tick by tick, so a changing load
+    on a shared machine hits all of them alike."""
+    wall = {k: [] for k in contenders}
+    cpu = {k: [] for k in contenders}
+    for row in rows:
+        for name, c in contenders.items():
+            t0, c0 = time.perf_counter_ns(), time.process_time_ns()
+            c.tick(row)
+            wall[name].append(time.perf_counter_ns() - t0)
+            cpu[name].append(time.process_time_ns() - c0)
+    return {k: (np.median(wall[k]) / 1e3, np.median(cpu[k]) / 1e3) for k in contenders}
 
 
 def main() -> None:
@@ -137,12 +159,14 @@ def main() -> None:
     rows, counts = scenario(tfs, args.ticks)
     print(f"whole-body tick, {args.ticks} ticks of a walk into a curve with a swinging knee (medians, us)")
     print(f"scenario ticks by tracker status: {counts}")
-    res = {}
-    for name in ("kkt", "daqp", "osqp"):
-        res[f"ours/{name}"] = time_ours(tfs, rows, name)
-    res["pink/daqp"] = time_pink(tfs, rows, "daqp")
-    res["pink/osqp (default tol)"] = time_pink(tfs, rows, "osqp")
-    res["pink/osqp (tol 1e-9)"] = time_pink(tfs, rows, "osqp", eps_abs=1e-9, eps_rel=1e-9)
+    contenders = {f"ours/{name}": Ours(tfs, name) for name in ("daqp", "kkt", "osqp")}
+    contenders["ours/daqp, no wheels"] = Ours(tfs, "daqp", steering=False)
+    q0 = rows[0][0]
+    contenders["pink/daqp"] = Pink(tfs, q0, "daqp")
+    contenders["pink/osqp (default tol)"] = Pink(tfs, q0, "osqp")
+    contenders["pink/osqp (tol 1e-9)"] = Pink(tfs, q0, "osqp", eps_abs=1e-9, eps_rel=1e-9)
+    res = run_interleaved(contenders, rows)
+    print(f"load average while measuring: {os.getloadavg()[0]:.1f} (cores: {os.cpu_count()})")
     print(f"{'contender':28s} {'wall':>9s} {'cpu':>9s}")
     for k, (w, c) in res.items():
         print(f"{k:28s} {w:9.1f} {c:9.1f}")

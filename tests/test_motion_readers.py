@@ -193,3 +193,15 @@ def test_uiprmd_angles_file_is_found_and_required(shared_motion, tmp_path):
         tk.motion.load(lonely)
     with pytest.raises(tk.MotionFormatError, match="angles file"):
         tk.motion.load(shared_motion / UIPRMD / "Kinect/Angles/m01_s01_e01_angles.txt")
+
+
+def test_every_recording_goes_through_the_seed_pipeline(recordings):
+    for key, recs in recordings.items():
+        for rec in recs:
+            out = tk.motion.preprocess(rec)
+            assert not out.has_gaps and out.rate_hz == pytest.approx(60.0), key
+            # origin at the initial hip; the 3 Hz filter then moves the first sample by up to ~v / (2 pi fc)
+            assert np.allclose(out["pelvis"][0, :2], 0.0, atol=0.1), key
+            if "chest" in rec.joints:
+                st = tk.motion.preprocess(rec, stationary=True)
+                assert np.allclose(st["chest"][:, :2], 0.0, atol=1e-9), key

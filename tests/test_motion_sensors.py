@@ -35,6 +35,9 @@ def test_camera_equations_by_hand():
     # yaw 90 deg: base x = world y - platform y; d_p/g = 0.02 shifts the vertical offset (eq 6)
     off = S.camera_offsets_eq([5.0, 1.0, 0.5], [5.0, 2.2, np.pi / 2], [-1.1, 0.45], d_pg_m=0.02)
     assert np.allclose(off, [[(1.0 - 2.2) + 1.1, 0.5 - 0.02 - 0.45]])
+    # the same beam centre given as a world point (base x -1.1 at yaw 90 deg is world y 2.2 - 1.1)
+    off_w = S.camera_offsets_eq([5.0, 1.0, 0.5], [5.0, 2.2, np.pi / 2], [5.0, 1.1, 0.45], d_pg_m=0.02)
+    assert np.allclose(off_w, off)
 
 
 def test_camera_equations_vectorised_against_a_rotation_matrix():

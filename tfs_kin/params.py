@@ -374,6 +374,32 @@ RATES = Rates()
 FIELD_OF_VIEW_ERROR_M = 40.0 * MM
 
 
+@dataclass(frozen=True)
+class MotionSensors:
+    """Defaults of the simulated chest laser and joint camera (tfs_kin.motion.sensors). All are assumptions:
+    the seed gives none of these figures (rates are in RATES)."""
+
+    #: chest cross-section at the laser height, an ellipse: half depth (front-back) and half width (adult)
+    chest_half_depth_m: float = 0.10
+    chest_half_width_m: float = 0.16
+    #: a small industrial scanner (URG-04LX class): angular step, half field used, range limits, range noise
+    laser_step_deg: float = 0.36
+    laser_half_fov_deg: float = 60.0
+    laser_range_m: tuple[float, float] = (0.06, 4.0)
+    laser_noise_m: float = 0.010
+    #: camera: latency (two 60 Hz frames), white noise, dropped-frame probability, occlusion episodes
+    #: (Poisson starts per second, uniform durations) and the image half size (a 12-inch detector ~ +-0.15 m)
+    camera_latency_s: float = 2.0 / 60.0
+    camera_noise_m: float = 0.0005
+    camera_drop_prob: float = 0.02
+    camera_occlusion_rate_hz: float = 0.1
+    camera_occlusion_s: tuple[float, float] = (0.2, 0.8)
+    camera_view_half_m: float = 0.15
+
+
+MOTION_SENSORS = MotionSensors()
+
+
 # ---------------------------------------------------------------------------------------------------------
 # PA-10 (Chapter 9, Table 9) -- standard DH
 # ---------------------------------------------------------------------------------------------------------

@@ -68,4 +68,25 @@ def run(args) -> int:
     print("MeshCat pages (open in a browser; no server needed):")
     for path in written:
         print(f"  {path}")
+    print()
+    return run_follow_demo(out / "follow")
+
+
+def run_follow_demo(folder: Path) -> int:
+    """The main job: the follow study on the synthetic default (curvilinear walk), with all its outputs."""
+    from ..report import write_json
+    from ..studies.follow import FollowConfig, run_follow
+    from ..studies.follow_output import write_animation, write_plan_csv, write_plots
+    from .follow import summary_table
+
+    print("follow study: synthetic curvilinear walk (66 in), 2 MIWDs, whole-body QP, walk-calibrated ...")
+    res = run_follow(FollowConfig(activity="curvilinear-walk"))
+    print(summary_table(res.result))
+    folder.mkdir(parents=True, exist_ok=True)
+    files = [write_json(res.result, folder / "follow.json"), write_plan_csv(res, folder / "plan.csv")]
+    files += write_plots(res, folder / "plots")
+    files.append(write_animation(res, folder / "follow.html"))
+    print("follow results:")
+    for f in files:
+        print(f"  {f}")
     return 0

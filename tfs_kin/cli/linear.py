@@ -27,6 +27,8 @@ def register(subparsers) -> None:
                         "platform for platform-walk, alignment for virtual-step)")  # fmt: skip
     p.add_argument("--horizontal", choices=HORIZONTAL_MODELS, default="simple", help="horizontal plant friction")
     p.add_argument("--alignment", choices=("sensor", "master-slave"), default="sensor", help="axis alignment")
+    p.add_argument("--controller", choices=("pd", "legacy-pi"), default="pd",
+                   help="seed PD (eqs 19/27/38) or the legacy error-scheduled PI")  # fmt: skip
     p.add_argument("--height-in", type=float, default=66.0, help="subject stature, inches (default 66)")
     p.add_argument("--seed", type=int, default=0, help="seed of the synthetic motion and sensor noise")
     p.add_argument("--noise-mm", type=float, default=0.0, help="std of the sensor noise per sample, mm")
@@ -66,7 +68,8 @@ def run(args) -> int:
         raise InputError("--noise-mm and --quantization-um must be >= 0")
     opts = dict(
         experiment=args.experiment, horizontal=args.horizontal, height_in=args.height_in, seed=args.seed,
-        alignment_kind=args.alignment, noise_std_m=args.noise_mm * 1e-3, quantization_m=args.quantization_um * 1e-6,
+        alignment_kind=args.alignment, controller=args.controller, noise_std_m=args.noise_mm * 1e-3,
+        quantization_m=args.quantization_um * 1e-6,
     )  # fmt: skip
     result = linear.run(args.activity, args.scheme, args.params, **opts)
     inp = result.inputs

@@ -107,6 +107,138 @@ def _kernel(
     return zs_out, us_out, ms_out
 
 
+def _kernel_loops(
+    z0, pat, hm, jm, phi, jz, zu, zms, zf, zq, zs, he, je, eq, ms_, mq, cy, cv, hc, dk, doff, lo, hi,
+    scheme, qstep, use_q, use_leg, lthr, lgain, fkind, bdiff, s_a1, s_k1, s_k2, s_a2, s_k3, use_f, use_ms,
+):  # fmt: skip
+    """:func:`_kernel` with explicit loops and preallocated buffers: what numba compiles (no temporaries,
+    no BLAS calls for these tiny matrices). A test checks that it gives :func:`_kernel`'s results."""
+    n_t = pat.shape[0]
+    n = lo.shape[0]
+    nz = z0.shape[0]
+    zs_out = np.empty((n_t, nz))
+    us_out = np.empty((n_t, n))
+    ms_out = np.empty((n_t, n))
+    z = z0.copy()
+    zn = np.empty(nz)
+    dq = np.zeros(n)
+    sched = np.zeros(n)
+    f = np.zeros(n)
+    m = np.empty(n)
+    msat = np.empty(n)
+    u = np.empty(n)
+    a = np.empty(n)
+    new = np.empty(n)
+    y = np.empty(n)
+    e = np.empty(n)
+    inv_eye_minus = np.linalg.inv(np.eye(n) - doff)
+    for k in range(n_t):
+        p = pat[k]
+        for i in range(nz):
+            zs_out[k, i] = z[i]
+        if use_q:
+            for i in range(n):
+                acc = 0.0
+                for j in range(nz):
+                    acc += cy[i, j] * z[j]
+                y[i] = acc
+                dq[i] = np.floor(acc / qstep + 0.5) * qstep - acc
+        if use_leg:
+            for i in range(n):
+                acc = je[k, i]
+                for j in range(nz):
+                    acc += he[p, i, j] * z[j]
+                for j in range(n):
+                    acc += eq[p, i, j] * dq[j]
+                e[i] = acc
+                sched[i] = lgain[i] * acc if abs(acc) < lthr[i] else 0.0
+        for i in range(n):
+            acc = jm[k, i]
+            for j in range(nz):
+                acc += hm[p, i, j] * z[j]
+            if use_q:
+                for j in range(n):
+                    acc += mq[p, i, j] * dq[j]
+            if use_leg:
+                for j in range(n):
+                    acc += ms_[p, i, j] * sched[j]
+            m[i] = acc
+        if scheme == 0:
+            for i in range(n):
+                msat[i] = m[i]
+                u[i] = min(max(m[i], lo[i]), hi[i])
+        elif scheme == 1:
+            for i in range(n):
+                msat[i] = min(max(m[i], lo[i]), hi[i])
+            for i in range(n):
+                acc = 0.0
+                for j in range(n):
+                    acc += dk[i, j] * msat[j]
+                for j in range(nz):
+                    acc += hc[i, j] * z[j]
+                u[i] = min(max(acc, lo[i]), hi[i])
+        else:
+            for i in range(n):
+                msat[i] = m[i]
+                acc = m[i]
+                for j in range(nz):
+                    acc += hc[i, j] * z[j]
+                a[i] = acc
+            for i in range(n):
+                acc = 0.0
+                for j in range(n):
+                    acc += inv_eye_minus[i, j] * a[j]
+                u[i] = acc
+            for _ in range(200):
+                diff = 0.0
+                for i in range(n):
+                    acc = a[i]
+                    for j in range(n):
+                        acc += doff[i, j] * u[j]
+                    new[i] = min(max(acc, lo[i]), hi[i])
+                    diff = max(diff, abs(new[i] - u[i]))
+                for i in range(n):
+                    u[i] = new[i]
+                if diff <= 1e-13:
+                    break
+        if use_f:
+            for i in range(n):
+                if fkind[i] > 0:
+                    vi = 0.0
+                    for j in range(nz):
+                        vi += cv[i, j] * z[j]
+                    sg = 1.0 if u[i] > 0.0 else (-1.0 if u[i] < 0.0 else 0.0)
+                    fi = -sg * bdiff[i] * vi
+                    if fkind[i] == 2:
+                        fi -= s_a1[i] * (np.tanh(s_k1[i] * vi) - np.tanh(s_k2[i] * vi)) + s_a2[i] * np.tanh(s_k3[i] * vi)
+                    f[i] = fi
+        for i in range(n):
+            us_out[k, i] = u[i]
+            ms_out[k, i] = m[i]
+        for i in range(nz):
+            acc = jz[k, i]
+            for j in range(nz):
+                acc += phi[p, i, j] * z[j]
+            for j in range(n):
+                acc += zu[p, i, j] * u[j]
+            if use_ms:
+                for j in range(n):
+                    acc += zms[i, j] * msat[j]
+            if use_f:
+                for j in range(n):
+                    acc += zf[i, j] * f[j]
+            if use_q:
+                for j in range(n):
+                    acc += zq[p, i, j] * dq[j]
+            if use_leg:
+                for j in range(n):
+                    acc += zs[p, i, j] * sched[j]
+            zn[i] = acc
+        for i in range(nz):
+            z[i] = zn[i]
+    return zs_out, us_out, ms_out
+
+
 _JIT = None
 
 
@@ -119,7 +251,7 @@ def _compiled():
             try:
                 import numba
 
-                _JIT = numba.njit(cache=True)(_kernel)
+                _JIT = numba.njit(cache=True)(_kernel_loops)
             except ImportError:  # pragma: no cover - numba is optional
                 _JIT = _kernel
     return _JIT
@@ -396,7 +528,10 @@ class ClosedLoop:
         nz, nx = L["nz"], L["nx"]
         masks = np.stack([sample_ticks(n_t, self.dt, rate) for rate in self._rates], axis=1)
         codes = masks.astype(np.int64) @ (np.int64(1) << np.arange(n, dtype=np.int64))
-        ucodes, pat = np.unique(codes, return_inverse=True)
+        if np.all(codes == codes[0]):
+            ucodes, pat = codes[:1], np.zeros(n_t, dtype=np.int64)
+        else:
+            ucodes, pat = np.unique(codes, return_inverse=True)
         pat = pat.reshape(-1).astype(np.int64)
         keys = ((ucodes[:, None] >> np.arange(n)) & 1).astype(bool)
         rng = np.random.default_rng(self.seed)
@@ -421,10 +556,11 @@ class ClosedLoop:
             rs = rn if len(keys) == 1 else rn[sel]
             hm.append(m_rows[:, :nz])
             phi.append(nxt[:, :nz])
-            jm[sel] = rs @ m_rows[:, o_r:o_q].T
-            jz[sel] = rs @ nxt[lv, o_r:o_q].T
+            # (contiguous copies of the small matrices: numpy's matmul is ~50x slower on strided operands)
+            jm[sel] = rs @ np.ascontiguousarray(m_rows[:, o_r:o_q].T)
+            jz[sel] = rs @ np.ascontiguousarray(nxt[lv, o_r:o_q].T)
             if self._use_leg:
-                je_arr[sel] = rs @ e_rows[:, o_r:o_q].T
+                je_arr[sel] = rs @ np.ascontiguousarray(e_rows[:, o_r:o_q].T)
             he.append(e_rows[:, :nz])
             eq_rows = e_rows[:, o_q:o_s]
             je.append(eq_rows)
@@ -470,7 +606,7 @@ class ClosedLoop:
         )  # fmt: skip
         y = zs_out[:, 0:nx:2]
         v = zs_out[:, 1:nx:2]
-        err = r - y @ P["s_mat"].T
+        err = r - y @ np.ascontiguousarray(P["s_mat"].T)
         t = np.arange(n_t) * self.dt
         sat = np.stack([self._lo, self._hi], axis=1)
         info = {

@@ -6,7 +6,8 @@ Everything takes plain arrays in the world frame (x, y horizontal, z up; m, rad,
 * ``chest_xy``: (N, 2) or (2,) centre of the scanned chest cross-section (the recording's ``chest`` joint,
   i.e. the seed's centre-shoulder point x_s/g), ``torso_yaw``: (N,) or scalar, the direction the chest faces;
 * ``joint_xyz``: (N, 3) or (3,) joint of interest; ``beam_xz``: (N, 2) or (2,) beam centre in ``base_link``:
-  x (= horizontal carriage position) and height above the floor (= vertical axis value).
+  x (= horizontal carriage position) and height above the floor (= vertical axis value) -- or (N, 3) / (3,)
+  the beam-centre point in the world (e.g. the ``beam_center`` frame of the robot model).
 
 Laser (eqs 2-4). The scanner sits at ``laser_xy`` in ``base_link`` and looks along -x. It sees the chest as an
 ellipse (half depth along the facing direction, half width across) and returns points with range noise inside
@@ -31,25 +32,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..params import GEOMETRY, RATES
+from ..params import GEOMETRY, MOTION_SENSORS, RATES
 from ..validation import finite_array, finite_scalar
 from .recording import Recording
 
-#: assumption: chest cross-section of an adult at the laser height (half depth, half width), m
-CHEST_HALF_DEPTH_M = 0.10
-CHEST_HALF_WIDTH_M = 0.16
-#: assumption: a small industrial scanner (URG-04LX class): 0.36 deg steps, +-60 deg used, 0.06-4 m, 10 mm
-LASER_STEP_DEG = 0.36
-LASER_HALF_FOV_DEG = 60.0
-LASER_RANGE_M = (0.06, 4.0)
-LASER_NOISE_M = 0.01
-#: assumption: camera latency (two frames at 60 Hz), noise, drop and occlusion statistics, image half size
-CAMERA_LATENCY_S = 2.0 / 60.0
-CAMERA_NOISE_M = 0.0005
-CAMERA_DROP_PROB = 0.02
-CAMERA_OCCLUSION_RATE_HZ = 0.1
-CAMERA_OCCLUSION_S = (0.2, 0.8)
-CAMERA_VIEW_HALF_M = 0.15
+# defaults: tfs_kin.params.MOTION_SENSORS (assumptions, documented there)
+CHEST_HALF_DEPTH_M = MOTION_SENSORS.chest_half_depth_m
+CHEST_HALF_WIDTH_M = MOTION_SENSORS.chest_half_width_m
+LASER_STEP_DEG = MOTION_SENSORS.laser_step_deg
+LASER_HALF_FOV_DEG = MOTION_SENSORS.laser_half_fov_deg
+LASER_RANGE_M = MOTION_SENSORS.laser_range_m
+LASER_NOISE_M = MOTION_SENSORS.laser_noise_m
+CAMERA_LATENCY_S = MOTION_SENSORS.camera_latency_s
+CAMERA_NOISE_M = MOTION_SENSORS.camera_noise_m
+CAMERA_DROP_PROB = MOTION_SENSORS.camera_drop_prob
+CAMERA_OCCLUSION_RATE_HZ = MOTION_SENSORS.camera_occlusion_rate_hz
+CAMERA_OCCLUSION_S = MOTION_SENSORS.camera_occlusion_s
+CAMERA_VIEW_HALF_M = MOTION_SENSORS.camera_view_half_m
 
 STATUS = ("ok", "dropped", "occluded", "out_of_view")
 
@@ -139,10 +138,22 @@ def camera_offsets_eq(joint_xyz, platform_pose, beam_xz, *, d_pg_m: float = 0.0)
     """
     pose = _as_rows(platform_pose, "platform_pose", 3)
     j = _as_rows(joint_xyz, "joint_xyz", 3)
-    beam = _as_rows(beam_xz, "beam_xz", 2)
+    beam = _beam_rows(beam_xz)
     j, pose, beam = _broadcast(j, pose, beam)
+    if beam.shape[1] == 3:  # a world-frame beam-centre point: its base_link x and its height
+        beam = np.column_stack([_to_base(beam[:, :2], pose)[:, 0], beam[:, 2]])
     jb = _to_base(j[:, :2], pose)
     return np.stack([jb[:, 0] - beam[:, 0], j[:, 2] - finite_scalar(d_pg_m, "d_pg_m") - beam[:, 1]], axis=1)
+
+
+def _beam_rows(beam):
+    """(N, 2) base_link (x, height) or (N, 3) world beam-centre points, as given."""
+    arr = finite_array(beam, "beam_xz")
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] not in (2, 3):
+        raise InputError(f"beam_xz: expected (2,), (3,), (N, 2) or (N, 3), got {arr.shape}")
+    return arr
 
 
 # ------------------------------------------------------------------------------------------------ laser
@@ -470,7 +481,7 @@ class Camera:
         self._k = n
         j = _interp_rows(t, _as_rows(joint_xyz, "joint_xyz", 3), tk)
         pose = _interp_rows(t, _as_rows(platform_pose, "platform_pose", 3), tk, angle_cols=(2,))
-        beam = _interp_rows(t, _as_rows(beam_xz, "beam_xz", 2), tk)
+        beam = _interp_rows(t, _beam_rows(beam_xz), tk)
         meas, status = self._frames(tk, j, pose, beam)
         return CameraStream(tk, tk + self.latency_s, meas, status)
 

@@ -17,8 +17,9 @@ seed's platform channel ``m x'' + b x' = C u``. Every drive voltage is saturated
 
 Lateral no-slip: each wheel's lateral velocity ``l_i . (vx - wz y_i, vy + wz x_i) = 0`` is a row of ``A(b)``.
 The admissible platform twists are the null space ``N`` of ``A``; at most 2 constraint directions are enforced
-(the two strongest singular directions of A), so a small steering inconsistency of 3+ wheels shows up as a slip
-residual (reported) instead of locking the platform. With ``T = blockdiag(N, I_4)`` the constrained dynamics
+(the two strongest singular directions of A, and only those stronger than ``PARALLEL_TOL`` of the strongest),
+so a small steering inconsistency of 3+ wheels, or two nearly parallel wheel lines, show up as a slip residual
+(reported) instead of locking the platform or making its motion hypersensitive to the steer angles. With ``T = blockdiag(N, I_4)`` the constrained dynamics
 are the reduced equations ``(T^T M T) s' = T^T (tau - h)``. When the steering turns, N changes: the velocity is
 re-projected onto the new admissible set in the mass metric, ``s = (T^T M T)^-1 T^T M nu`` (the lateral tyre
 impulse of Gauss's least-constraint principle). Integration is semi-implicit Euler at the control period with
@@ -45,6 +46,10 @@ AXES = ("rx", "lx", "rz", "lz")
 #: brake hold as a multiple of the identified damping (assumption: the seed gives no brake figure; a
 #: 792 kg platform at walking speed stops within a few tens of centimetres)
 BRAKE_FACTOR = 50.0
+#: constraint directions weaker than this fraction of the strongest are not enforced: two wheel lines within
+#: ~1 degree of parallel define an ICR so far away (and so sensitive to the angles) that the platform is treated
+#: as free along both; the lateral speed this lets through is reported as the slip residual
+PARALLEL_TOL = 0.02
 
 
 class PlanarPlant:
@@ -156,7 +161,8 @@ class PlanarPlant:
             ny = a0[2] * a1[0] - a0[0] * a1[2]
             nz = a0[0] * a1[1] - a0[1] * a1[0]
             nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-            if nn > 1e-9:
+            na = math.sqrt(sum(v * v for v in a0) * sum(v * v for v in a1))
+            if nn > PARALLEL_TOL * na:
                 self._N = np.array([[nx / nn], [ny / nn], [nz / nn]])
                 self._A = np.array([a0, a1])
                 self._basis_key = key
@@ -165,7 +171,7 @@ class PlanarPlant:
         x, y = self.wheels[:, 0], self.wheels[:, 1]
         A = np.stack([-s, c, s * y + c * x], axis=1)
         _, sv, vt = np.linalg.svd(A)
-        rank = int(np.count_nonzero(sv > 1e-9 * max(1.0, sv[0])))
+        rank = int(np.count_nonzero(sv > PARALLEL_TOL * sv[0]))
         k = 3 - min(rank, 2)
         self._N = vt[3 - k :].T.copy()
         self._A = A

@@ -49,6 +49,9 @@ PARAM_SETS = ("identified", "walk-calibrated")
 #: natural frequency of the platform servo (rad/s): the seed's platform PD (eq 19) on the identified model
 #: gives ~4 rad/s; critically damped here because the walk-calibrated platform has almost no damping
 PLATFORM_WN_RPS = 4.0
+#: saturation of the platform pose errors used by the steering and the platform servo (m, rad)
+POSE_ERR_SAT_M = 0.3
+POSE_ERR_SAT_RAD = 0.3
 #: alignment deviation beyond which a tick counts as a constraint violation (the encoder watchdog's tolerance)
 ALIGNMENT_TOL_M = 0.005
 
@@ -76,9 +79,9 @@ class FollowConfig:
     #: take 40 ms and the blend of successive plans would wander)
     blend_jerk_mps3: float = 1000.0
     #: pose-error gain of the twist that sets the steering (1/s); the seed's platform PD zero is 10 1/s
-    steer_gain_per_s: float = 10.0
+    steer_gain_per_s: float = 3.0
     #: process noise of the torso-heading filter (rad^2/s^3): small = follow the course, not the gait sway
-    heading_process_noise: float = 0.2
+    heading_process_noise: float = 0.05
     #: 1: the blend also carries the velocity jump between plans (C1 reference); 0: position only (C0)
     blend_velocity: float = 0.0
     sensors: SensorConfig = field(default_factory=SensorConfig)
@@ -230,7 +233,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
 
     # --- start on station, moving with the subject (a recording may start mid-stride) ------------------
     ref_p = geo.station(mot.torso[0], mot.joint[0])
-    h0 = min(10, K - 1)
+    h0 = min(int(round(0.2 / dt)), K - 1)  # 0.2 s: the heading of a recording is noisy at the frame rate
     ref_v = (geo.station(mot.torso[h0], mot.joint[h0]) - ref_p) / (h0 * dt)
     q0 = robot.neutral()
     q0[0], q0[1], q0[2], q0[3] = ref_p[0], ref_p[1], math.cos(ref_p[2]), math.sin(ref_p[2])
@@ -380,8 +383,15 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         eth = (ref_p[2] - yaw + math.pi) % (2.0 * math.pi) - math.pi
         vxr = c * ref_v[0] + s * ref_v[1]
         vyr = -s * ref_v[0] + c * ref_v[1]
-        twx, twy = vxr + kp_pose * (c * ex + s * ey), vyr + kp_pose * (-s * ex + c * ey)
-        twz = min(max(ref_v[2] + kp_pose * eth, -wmax), wmax)
+        # pose errors saturated (POSE_ERR_SAT_M / _RAD) so that a large error cannot turn the steering into a
+        # spin: the steering follows the reference motion plus a bounded correction
+        ebx, eby = c * ex + s * ey, -s * ex + c * ey
+        ebn = math.hypot(ebx, eby)
+        if ebn > POSE_ERR_SAT_M:
+            ebx, eby = ebx * POSE_ERR_SAT_M / ebn, eby * POSE_ERR_SAT_M / ebn
+        eths = min(max(eth, -POSE_ERR_SAT_RAD), POSE_ERR_SAT_RAD)
+        twx, twy = vxr + kp_pose * ebx, vyr + kp_pose * eby
+        twz = min(max(ref_v[2] + kp_pose * eths, -wmax), wmax)
         sp = math.hypot(twx, twy)
         if sp > vlin:  # the pose feedback never asks for more than the platform's speed limit
             twx, twy = twx * vlin / sp, twy * vlin / sp
@@ -407,7 +417,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         W = plant._W
         # platform servo in twist space: the generalized force that gives a second-order error response, pushed
         # along the admissible direction(s) with the least wheel force (the only part the wheels can produce)
-        e3 = np.array([c * ex + s * ey, -s * ex + c * ey, eth])
+        e3 = np.array([ebx, eby, eths])
         ev3 = np.array([vxr, vyr, ref_v[2]]) - nu[:3]
         if feedforward:
             a3 = np.array([c * ref_a[0] + s * ref_a[1], -s * ref_a[0] + c * ref_a[1], ref_a[2]])
@@ -427,6 +437,10 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         ax_ref[:2] += ebx
         ax_v[:2] += evx
         np.clip(ax_ref, geo.axis_lo, geo.axis_hi, out=ax_ref)
+        # alignment (seed 8.3, master-slave): the source side (rx, rz) follows the detector side's encoders
+        # (lx, lz), which follow the plan; the image is taken on the detector, so it leads
+        ax_ref[0], ax_v[0] = 0.5 * (ax_ref[0] + ax[1]), 0.5 * (ax_v[0] + nu[4])
+        ax_ref[2], ax_v[2] = 0.5 * (ax_ref[2] + ax[3]), 0.5 * (ax_v[2] + nu[6])
         e_ax = ax_ref - ax
         ua = kp_ax * e_ax + kd_ax * (ax_v - nu[3:])
         # decoupling: the horizontal axes feel the platform's base-x acceleration (seed 8.2, eq 41)

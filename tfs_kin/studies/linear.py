@@ -107,13 +107,14 @@ def motion_inputs(activity: str, height_in: float = 66.0, seed: int = 0, dt: flo
 
 def build_experiment(experiment: str, scheme: str, params: str, motion: dict, *, dt: float = 1e-3,
                      horizontal: str = "simple", alignment_kind: str = "sensor", seed: int = 0,
-                     noise_std_m: float = 0.0, quantization_m: float = 0.0, feed_hz: float | None = None):  # fmt: skip
+                     noise_std_m: float = 0.0, quantization_m: float = 0.0, feed_hz: float | None = None,
+                     controller: str = "pd"):  # fmt: skip
     """(ClosedLoop, reference (N, n)) of one experiment on ``motion`` (see module docstring)."""
     choice(experiment, "experiment", EXPERIMENTS)
     xt, xk, zk = motion["torso_x"], motion["knee_x"], motion["knee_z"]
     chans = CHANNELS_OF[experiment]
     cam, laser = RATES.camera_hz, RATES.laser_hz
-    kw = dict(dt=dt, horizontal=horizontal, seed=seed, quantization_m=quantization_m)
+    kw = dict(dt=dt, horizontal=horizontal, seed=seed, quantization_m=quantization_m, controller=controller)
     noise = {c: noise_std_m for c in chans} if noise_std_m > 0 else None
     if experiment in ("platform", "horizontal", "vertical"):
         if experiment == "platform":
@@ -223,7 +224,7 @@ SEED_FIGURES = {
 def simulate(activity: str = "gait", scheme: str = "coupled", params: str = "identified", *,
              experiment: str | None = None, horizontal: str = "simple", height_in: float = 66.0, seed: int = 0,
              dt: float = 1e-3, alignment_kind: str = "sensor", noise_std_m: float = 0.0,
-             quantization_m: float = 0.0, speed_mps: float | None = None):  # fmt: skip
+             quantization_m: float = 0.0, speed_mps: float | None = None, controller: str = "pd"):  # fmt: skip
     """Run one experiment; returns ``(SimResult, motion, experiment)`` (see :func:`run`)."""
     choice(activity, "activity", ACTIVITIES)
     choice(scheme, "scheme", SCHEMES)
@@ -235,7 +236,7 @@ def simulate(activity: str = "gait", scheme: str = "coupled", params: str = "ide
     motion = motion_inputs(activity, height_in, seed, dt, speed_mps)
     loop, ref = build_experiment(experiment, scheme, params, motion, dt=dt, horizontal=horizontal,
                                  alignment_kind=alignment_kind, seed=seed, noise_std_m=noise_std_m,
-                                 quantization_m=quantization_m)  # fmt: skip
+                                 quantization_m=quantization_m, controller=controller)  # fmt: skip
     return loop.simulate(ref), motion, experiment
 
 
@@ -244,7 +245,8 @@ def run(activity: str = "gait", scheme: str = "coupled", params: str = "identifi
 
     ``options``: ``experiment``, ``horizontal`` (plant friction model), ``height_in``, ``seed``, ``dt``,
     ``alignment_kind`` (``"sensor"`` / ``"master-slave"``), ``noise_std_m``, ``quantization_m``, ``speed_mps`` (gait
-    walking speed; default the synthetic subject's).
+    walking speed; default the synthetic subject's), ``controller`` (``"pd"``, the seed's tuned PD, or
+    ``"legacy-pi"``, the pre-seed error-scheduled PI).
     """
     t0 = time.perf_counter()
     res, motion, experiment = simulate(activity, scheme, params, **options)

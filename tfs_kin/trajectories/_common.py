@@ -1,4 +1,5 @@
-"""Shared pieces of the trajectory module: per-DOF argument checks and Ruckig error mapping.
+"""Shared pieces of the trajectory module: per-DOF argument checks, exact position extrema of Ruckig profiles
+(community Ruckig's own ``position_extrema`` misses some) and Ruckig error mapping.
 
 Ruckig (community edition) is used for every jerk-limited profile; this module never touches its waypoint
 (cloud) feature. Ruckig reports a failed calculation either by raising ``ruckig.RuckigError`` or by returning an

@@ -139,6 +139,7 @@ class OnlineSmoother:
             self._target = np.clip(p, self._lo, self._hi).tolist()
             inp.target_position = self._target
         self._track_interface()
+        self._raw = None  # the next target counts as new: its trajectory gets checked
         self._started = True
         self.braking = False  # also refreshes the hot-path flag
         self.limit_breach = False
@@ -221,7 +222,9 @@ class OnlineSmoother:
             else:
                 if result not in ok:
                     self._fallback_brake(C.ruckig_message(result))
-                elif bounded and out.new_calculation and not self._safe():
+                elif changed and bounded and not self._safe():
+                    # (Ruckig recalculates exactly when its input changed, i.e. on a new target here:
+                    # reset() clears _raw so that the first tick after it counts as one)
                     self._fallback_brake(None)
             out.pass_to_input(inp)
             return out.new_position, out.new_velocity, out.new_acceleration
@@ -286,8 +289,9 @@ class OnlineSmoother:
            reported crossing is real; it misses only velocity roots inside constant-acceleration phases
            (``j == 0``, pantor/ruckig#215), which :func:`_common.missed_extrema` adds: such a phase has a
            linear velocity, so it has a root only where its boundary velocities change sign;
-        3. with a brake pre-phase (not expected from a state inside the limits), the full exact check
-           :func:`_common.dof_extrema`.
+        There is no brake pre-phase to check: Ruckig adds one only for a state beyond the velocity or
+        acceleration limits (or inevitably carried beyond them), which ``reset`` rejects and Ruckig's own
+        setpoints never are (beyond rounding, whose effect is far below ``POSITION_TOLERANCE``).
         """
         if not self._bounded:
             return True
@@ -314,11 +318,7 @@ class OnlineSmoother:
             pmax = hi[k] if high_ok else e.max
             if pmin < lo[k] - tol or pmax > hi[k] + tol:
                 return False
-            profile = profiles[k]
-            if profile.brake.duration > 0.0:
-                pmin, pmax = C.dof_extrema(profile)
-            else:
-                pmin, pmax = C.missed_extrema(profile, pmin, pmax)
+            pmin, pmax = C.missed_extrema(profiles[k], pmin, pmax)
             if pmin < lo[k] - tol or pmax > hi[k] + tol:
                 return False
         return True

@@ -178,15 +178,16 @@ class IcrSolver:
         tw = self.to_origin(twist, about)
         if tw.ndim == 1:
             return self._inverse_one(tuple(float(v) for v in tw), prev_a, prev_h)
-        u = self.velocities(tw)
-        ux, uy = u[..., 0], u[..., 1]
+        vx, vy, wz = tw[:, 0:1], tw[:, 1:2], tw[:, 2:3]
+        ux = vx - wz * self._y
+        uy = vy + wz * self._x
         speeds = np.hypot(ux, uy)
         angles = np.arctan2(uy, ux)
-        angles = np.where(angles == -np.pi, np.pi, angles)
-        thr = np.full(self.n, self.hold_speed) if prev_h is None else np.where(
-            prev_h, self.release_speed, self.hold_speed
-        )
-        held = speeds < thr
+        angles[angles == -np.pi] = np.pi
+        if prev_h is None:
+            held = speeds < self.hold_speed
+        else:
+            held = speeds < np.where(prev_h, self.release_speed, self.hold_speed)
         if np.any(held):
             pa = np.zeros(self.n) if prev_a is None else prev_a
             pa = np.broadcast_to(pa, angles.shape)

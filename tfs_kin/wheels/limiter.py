@@ -120,6 +120,8 @@ class SteeringLimiter:
         #: fraction of the steer- and drive-acceleration budgets left unused when heading for a new target, so
         #: that continuing this tick's motion next tick stays feasible (its curvature needs some slack)
         self.search_margin = 0.25
+        #: relative precision of the step search (the step taken is at least 1 - this of the largest feasible)
+        self.search_tolerance = 1e-2
         self._inv_dt = 1.0 / self.dt
         self._half_acc_dt = 0.5 * self.max_steer_accel * self.dt
         self._inv_acc_dt = 1.0 / (self.max_steer_accel * self.dt)
@@ -359,8 +361,8 @@ class SteeringLimiter:
         dx, dy, dw = t[0] - p[0], t[1] - p[1], t[2] - p[2]
         side = 0
         for _ in range(self.search_iterations):
-            if lo > 0.0 and hi - lo < 1e-3 * hi:
-                break  # the step is known to 0.1 %
+            if lo > 0.0 and (hi - lo < self.search_tolerance * hi or g_lo > -self.search_tolerance):
+                break  # the largest step is known to this fraction, or a limit is used to within it
             # Illinois false position, kept away from the bracket ends
             s = lo + (hi - lo) * (g_lo / (g_lo - g_hi)) if g_hi > g_lo else 0.5 * (lo + hi)
             s = min(max(s, lo + 0.02 * (hi - lo)), hi - 0.02 * (hi - lo))
@@ -387,7 +389,7 @@ class SteeringLimiter:
         by secant steps on the exact headings (a few iterations) and the result is checked exactly."""
         xi, dxi = self._xi, self._dxi
         if dxi == (0.0, 0.0, 0.0):
-            return xi
+            return xi, self._eval(*xi)
         dt = self.dt
         tol = self.max_steer_accel * dt * dt
         half, two_a = self._half_acc_dt, 2.0 * self.max_steer_accel
@@ -416,10 +418,11 @@ class SteeringLimiter:
         prev_lam, prev_nb = 0.0, [0.0] * self.n  # heading steps are 0 at lambda = 0 (no motion)
         for _ in range(6):
             c = (xi[0] + lam * dxi[0], xi[1] + lam * dxi[1], xi[2] + lam * dxi[2])
-            gr, ga, ge, gd, _, nb, _ = self._eval(*c)
+            ev = self._eval(*c)
+            gr, ga, ge, gd, _, nb, _ = ev
             key = (max(gr, gd) > 0.0, max(ga, 0.0), max(ge, 0.0))
             if best_key is None or key < best_key:
-                best, best_key = c, key
+                best, best_key, best_ev = c, key, ev
             if key == (False, 0.0, 0.0) or lam == 0.0:
                 break
             # secant model of each wheel's heading step through the last two evaluations
@@ -449,7 +452,7 @@ class SteeringLimiter:
                 break
             prev_lam, prev_nb = lam, nb
             lam = new
-        return best
+        return best, best_ev
 
     # ------------------------------------------------------------------ tick
     def step(self, twist, about=None):
@@ -545,8 +548,7 @@ class SteeringLimiter:
         self._goal = [None] * self.n if self._stopping else [
             math.atan2(uy, ux) if math.hypot(ux, uy) > zero else None for ux, uy in ud
         ]
-        base = self._continuation()
-        ev = self._eval(*base)
+        base, ev = self._continuation()
         if ev[0] > 0.0 or ev[3] > 0.0:
             # continuing breaks the steer rate or no drive scale fits every wheel: a genuine conflict between
             # the limits (the drive speeds cannot follow the steering). Take the smaller normalised excess:

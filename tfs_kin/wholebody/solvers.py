@@ -103,6 +103,7 @@ class OsqpBackend(_Packed):
         self._prob = None
         self._last_px = None
         self.eps = eps
+        self.last_iterations = 0
 
     def _setup(self, px, g, bl, bu):
         p = sp.csc_matrix((px, self._p_struct[0], self._p_struct[1]), shape=self._p_shape)
@@ -132,6 +133,7 @@ class OsqpBackend(_Packed):
         else:
             self._prob.update(q=g, l=bl, u=bu)
         res = self._prob.solve(raise_error=False)
+        self.last_iterations = res.info.iter
         return res.x, res.info.status_val == 1
 
 

@@ -99,8 +99,9 @@ class WholeBodyTracker:
     travel_m : dict or None
         Optional per-axis travel override ``{"rx": (lo, hi), ...}`` (m); InputError when limits conflict.
     steering : bool or "auto"
-        Pass the platform twist through ``tfs_kin.wheels.SteeringLimiter`` (True: required; "auto": when the
-        wheels module is importable; False: platform-only kinematics, wheel joints get zero velocity).
+        Pass the platform twist through ``tfs_kin.wheels.SteeringLimiter`` (True, default: required, ModelError
+        when the wheels module is missing; "auto": only when it is importable; False: platform-only
+        kinematics, the wheel joints get zero velocity and :attr:`last_wheels` stays None).
     standoff_m : float
         Chest standoff from the laser along the laser line when on station (m).
     drive_channel : object or None
@@ -123,7 +124,7 @@ class WholeBodyTracker:
         smoothness: SmoothnessTask | None = None,
         limits: AxisLimits = LIMITS,
         travel_m: dict | None = None,
-        steering: bool | str = "auto",
+        steering: bool | str = True,
         standoff_m: float = GEOMETRY.nominal_standoff_m,
         drive_channel=None,
     ):

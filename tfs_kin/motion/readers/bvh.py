@@ -163,6 +163,25 @@ def _is_tpose(row0: np.ndarray, row1: np.ndarray | None, rot_cols: np.ndarray) -
     return row1 is None or not np.all(row1[rot_cols] == np.round(row1[rot_cols]))
 
 
+def _local_rotations(joints: list[_Joint], table: np.ndarray) -> np.ndarray:
+    """(J, N, 3, 3) local rotation matrices; one ``Rotation.from_euler`` call per distinct channel order
+    (per-call overhead dominates small files)."""
+    n = table.shape[0]
+    out = np.broadcast_to(np.eye(3), (len(joints), n, 3, 3)).copy()
+    groups: dict[str, list[tuple[int, list[int]]]] = {}
+    for i, j in enumerate(joints):
+        rot_names = [c for c in j.channels if c.endswith("rotation")]
+        if rot_names:
+            cols = [j.first_channel + j.channels.index(c) for c in rot_names]
+            groups.setdefault("".join(c[0] for c in rot_names).upper(), []).append((i, cols))
+    for order, members in groups.items():
+        ang = np.concatenate([table[:, cols] for _, cols in members], axis=0)
+        mats = Rotation.from_euler(order, ang, degrees=True).as_matrix().reshape(len(members), n, 3, 3)
+        for k, (i, _) in enumerate(members):
+            out[i] = mats[k]
+    return out
+
+
 def read(path: Path, *, units: str | None = None, drop_tpose="auto", text: str | None = None) -> Recording:
     """Read a BVH file: joint origins by forward kinematics, lab frame (z up), metres."""
     path = Path(path)
@@ -223,25 +242,20 @@ def read(path: Path, *, units: str | None = None, drop_tpose="auto", text: str |
             raise MotionFormatError(f"unknown units {units!r}; one of {', '.join(UNIT_M)}", path)
         unit_how = "given"
     n = len(table)
-    glob_rot: list[Rotation] = []
+    local = _local_rotations(joints, table)
+    glob_rot = np.empty((len(joints), n, 3, 3))
     glob_pos = np.zeros((len(joints), n, 3))
     for i, j in enumerate(joints):
-        rot_names = [c for c in j.channels if c.endswith("rotation")]
-        if rot_names:
-            cols = [j.first_channel + j.channels.index(c) for c in rot_names]
-            local = Rotation.from_euler("".join(c[0] for c in rot_names).upper(), table[:, cols], degrees=True)
-        else:
-            local = Rotation.identity(n)
         offset = np.broadcast_to(j.offset, (n, 3)).copy()
         for axis, name in enumerate(("Xposition", "Yposition", "Zposition")):
             if name in j.channels:
                 offset[:, axis] += table[:, j.first_channel + j.channels.index(name)]
         if j.parent < 0:
             glob_pos[i] = offset
-            glob_rot.append(local)
+            glob_rot[i] = local[i]
         else:
-            glob_pos[i] = glob_pos[j.parent] + glob_rot[j.parent].apply(offset)
-            glob_rot.append(glob_rot[j.parent] * local)
+            glob_pos[i] = glob_pos[j.parent] + np.einsum("nij,nj->ni", glob_rot[j.parent], offset)
+            glob_rot[i] = glob_rot[j.parent] @ local[i]
     pts = to_lab(glob_pos, "y", units)
     out: dict[str, np.ndarray] = {}
     used = set()

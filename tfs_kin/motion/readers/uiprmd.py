@@ -93,16 +93,18 @@ def read_kinect(path: Path, *, angles: Path | None = None, rate_hz: float = KINE
     n = len(pos)
     off = pos.reshape(n, 22, 3)
     eul = ang.reshape(n, 22, 3)
-    glob_rot: list[Rotation] = []
+    # one Euler conversion for every joint and frame: R = Rz(c3) Ry(c2) Rx(c1)
+    local = Rotation.from_euler("ZYX", eul.transpose(1, 0, 2)[..., ::-1].reshape(-1, 3), degrees=True)
+    local = local.as_matrix().reshape(22, n, 3, 3)
+    glob_rot = np.empty((22, n, 3, 3))
     glob = np.zeros((22, n, 3))
     for j, parent in enumerate(KINECT_PARENT):
-        local = Rotation.from_euler("ZYX", eul[:, j, ::-1], degrees=True)  # R = Rz(c3) Ry(c2) Rx(c1)
         if parent < 0:
             glob[j] = off[:, j]
-            glob_rot.append(local)
+            glob_rot[j] = local[j]
         else:
-            glob[j] = glob[parent] + glob_rot[parent].apply(off[:, j])
-            glob_rot.append(glob_rot[parent] * local)
+            glob[j] = glob[parent] + np.einsum("nij,nj->ni", glob_rot[parent], off[:, j])
+            glob_rot[j] = glob_rot[parent] @ local[j]
     pts = to_lab(glob, "y", "cm")
     joints = {name: pts[j] for j, name in enumerate(KINECT_JOINTS)}
     joints["pelvis"] = joints.pop("waist")

@@ -1,0 +1,87 @@
+"""Benchmark of the follow loop (issue 9): wall time per simulated second, and its parts.
+
+Run: ``.venv/bin/python benchmarks/bench_follow.py [--repeat N]``. Prints medians over N runs of
+
+* the whole closed loop (``run_follow`` without the bound) on 4 s of the synthetic curvilinear walk, per
+  controller, as the realtime factor (simulated s / wall s; the issue's goal is >= 20);
+* the plant alone (``PlanarPlant.step_unchecked``, 1 kHz) and the peer it is measured against: the same
+  straight-line channels as a linear state-space model stepped with ``python-control``'s
+  ``input_output_response`` (the SPEC section 12 reference for linear simulations) -- ratio = plant / peer;
+* the feasibility bound (three HiGHS LPs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+
+def _median(fn, repeat):
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--seconds", type=float, default=4.0)
+    args = ap.parse_args()
+
+    import control
+
+    import tfs_kin as tk
+    from tfs_kin.plant import PlanarPlant
+    from tfs_kin.studies.follow import FollowConfig, run_follow
+    from tfs_kin.studies.follow_bound import feasibility_bound
+    from tfs_kin.studies.follow_control import StationGeometry
+    from tfs_kin.studies.follow_motion import subject_motion
+
+    rec = tk.motion.synthetic("curvilinear-walk")
+    print(f"follow loop, {args.seconds:g} s of synthetic curvilinear walk at 1 kHz, median of {args.repeat}:")
+    for ctrl, steering in (("wholebody", "limiter"), ("station", "limiter"), ("station", "icr"), ("pd", "icr")):
+        cfg = FollowConfig(controller=ctrl, steering=steering, duration_s=args.seconds, bound=False)
+        walls = []
+        for _ in range(args.repeat):
+            r = run_follow(cfg, recording=rec)
+            walls.append(r.result.wall_s)
+        w = statistics.median(walls)
+        print(f"  {ctrl:<9} {steering:<7}  wall {w:6.2f} s   realtime factor {args.seconds / w:6.2f}")
+
+    robot = tk.load_tfs("2miwd")
+    plant = PlanarPlant(robot, params="walk-calibrated")
+    n = 2000
+    ud, ua, cmd = np.full(plant.n, 2.0), np.array([0.5, 0.5, 0.0, 0.0]), np.zeros(plant.n)
+
+    def run_plant():
+        plant.reset()
+        for _ in range(n):
+            plant.step_unchecked(ud, ua, cmd)
+
+    A, B = plant.straight_line_model()
+    sys = control.ss(A, B, np.eye(6), np.zeros((6, 3)))
+    tt = np.arange(n) * 1e-3
+    U = np.tile(np.array([2.0, 0.5, 0.5])[:, None], (1, n))
+
+    def run_peer():
+        control.input_output_response(sys, tt, U)
+
+    tp = _median(run_plant, args.repeat)
+    tpeer = _median(run_peer, args.repeat)
+    print(f"plant, {n} ticks: {tp * 1e6 / n:7.1f} us/tick; python-control input_output_response (linear, "
+          f"same channels): {tpeer * 1e6 / n:7.1f} us/sample; ratio plant/peer {tp / tpeer:5.2f}")
+
+    mot = subject_motion(rec, duration_s=args.seconds)
+    geo = StationGeometry(robot)
+    tb = _median(lambda: feasibility_bound(mot, plant, geo), args.repeat)
+    print(f"feasibility bound (3 LPs, {args.seconds:g} s horizon): {tb:6.3f} s")
+
+
+if __name__ == "__main__":
+    main()
