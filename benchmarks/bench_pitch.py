@@ -8,9 +8,11 @@ Run:  .venv/bin/python benchmarks/bench_pitch.py [--repeats 5]
 2. Whole pitch: the Driveline pitch 1031_2 (550 samples), same model, placement, tool frame and task (5-DOF:
    Pink's FrameTask with zero orientation cost about the beam axis), joint position limits, no speed limits.
    Ours: :func:`tfs_kin.ik.sequence.track_sequence`; Pink (``pin-pink``, solver ``daqp``, its
-   ConfigurationLimit): per sample, ``solve_ik`` steps of dt = 1 until the pose error is within the same
-   tolerance as ours (1e-6 m and 1e-6 rad) or 200 steps. Goal: ours >= 10x faster with equal or smaller error.
-Medians over ``--repeats`` runs; ratios are Pink / ours measured in this run.
+   ConfigurationLimit): per sample, ``solve_ik`` steps of dt = 1 until the pose error is within 1e-6 m and
+   1e-6 rad (or 200 steps); ours converges to 2.5e-7 m / 2.5e-7 rad (a harder job). Goal: ours >= 10x faster
+   with equal or smaller error.
+Medians over ``--repeats`` runs; ratios are Pink / ours measured in this run, on process CPU time (wall time
+is printed too: on a shared machine it includes time slices given to other processes).
 """
 
 from __future__ import annotations
@@ -102,7 +104,9 @@ def main() -> int:
     args = ap.parse_args()
     pt = load_pitches(CSV, "0")[0]
     robot = tk.load_pa10(2)
-    settings = IkSettings()  # the seed's scheme: truncated SVD, r_max sub-steps, limits; no null-space terms
+    # the seed's scheme (truncated SVD, r_max sub-steps, limits; no null-space terms), converged 4x tighter than
+    # the tolerance Pink is asked for, so that our errors are the smaller ones
+    settings = IkSettings(tol_m=2.5e-7, tol_rad=2.5e-7)
     arm = StudyArm(robot, pt.tool, pt.free_axis, settings)
     trk = arm.tracker
     m1, slope, overhead = bench_iteration(trk)
@@ -113,32 +117,39 @@ def main() -> int:
     inv = T_lab.inverse()
     targets = [inv * T for T in pt.targets]
     q0 = initial_configuration(arm, targets[0], None)
-    ours_t, pink_t = [], []
+    ours_t, pink_t, ours_w, pink_w = [], [], [], []
     for _ in range(args.repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = track_sequence(trk, targets, q0, explain=False)
-        ours_t.append(time.perf_counter() - t0)
-    goal_p = np.full(len(targets), settings.tol_m)
-    goal_r = np.full(len(targets), settings.tol_rad)
+        ours_t.append(time.process_time() - c0)
+        ours_w.append(time.perf_counter() - t0)
+    goal_p = np.full(len(targets), 1e-6)
+    goal_r = np.full(len(targets), 1e-6)
     for _ in range(args.repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         pe, re, steps = run_pink(trk, targets, q0, goal_p, goal_r)
-        pink_t.append(time.perf_counter() - t0)
+        pink_t.append(time.process_time() - c0)
+        pink_w.append(time.perf_counter() - t0)
     o, p = statistics.median(ours_t), statistics.median(pink_t)
+    ow, pw = statistics.median(ours_w), statistics.median(pink_w)
     print(f"whole pitch {pt.name} ({len(targets)} samples, 9 joints, 5-DOF):")
     print(
-        f"  ours: median {o * 1e3:8.1f} ms  {res.iterations.sum():6d} iterations  "
+        f"  ours: median CPU {o * 1e3:8.1f} ms (wall {ow * 1e3:.1f})  {res.iterations.sum():6d} iterations  "
         f"max error {res.position_error_m.max() * 1e3:.2e} mm / {np.degrees(res.rotation_error_rad.max()):.2e} deg  "
         f"tracked {res.fraction_tracked:.3f}"
     )
     print(
-        f"  pink: median {p * 1e3:8.1f} ms  {steps:6d} steps       "
+        f"  pink: median CPU {p * 1e3:8.1f} ms (wall {pw * 1e3:.1f})  {steps:6d} steps       "
         f"max error {pe.max() * 1e3:.2e} mm / {np.degrees(re.max()):.2e} deg"
     )
     miss_p = int(np.count_nonzero((pe > goal_p) | (re > goal_r)))
     miss_o = int(np.count_nonzero((res.position_error_m > goal_p) | (res.rotation_error_rad > goal_r)))
-    print(f"  samples outside the 1e-6 m / 1e-6 rad tolerance: ours {miss_o}, pink {miss_p} (of {len(targets)})")
-    print(f"  ratio pink / ours: {p / o:.1f}x   (goal >= 10x)")
+    smaller = bool(res.position_error_m.max() <= pe.max() and res.rotation_error_rad.max() <= re.max())
+    print(
+        f"  samples outside 1e-6 m / 1e-6 rad: ours {miss_o}, pink {miss_p} (of {len(targets)});  "
+        f"max errors ours <= pink: {smaller}"
+    )
+    print(f"  ratio pink / ours: {p / o:.1f}x CPU time, {pw / ow:.1f}x wall   (goal >= 10x)")
     return 0
 
 

@@ -66,13 +66,19 @@ def main() -> None:
                 cmds = np.repeat(rng.uniform(-1.5, 1.5, (100, 3)), 200, axis=0)
             ticks = [tuple(float(v) for v in r) for r in cmds]
             dts = []
-            for r in ticks:
+            cpu = []  # CPU time per block of 50 ticks: insensitive to other processes on a shared machine
+            for j, r in enumerate(ticks):
+                if j % 50 == 0:
+                    c0 = time.thread_time()
                 t0 = time.perf_counter()
                 lim.step(r)
                 dts.append(time.perf_counter() - t0)
+                if j % 50 == 49:
+                    cpu.append((time.thread_time() - c0) / 50)
             us = np.array(dts) * 1e6
-            print(f"[{name}] limiter tick, {label}: {np.median(us):6.2f} us median (goal <= 30), "
-                  f"p90 {np.percentile(us, 90):.1f} us, conflict ticks {lim.fallback_ticks}/{len(ticks)}")
+            print(f"[{name}] limiter tick, {label}: {np.median(us):6.2f} us median wall (goal <= 30), "
+                  f"{np.median(cpu) * 1e6:.2f} us median CPU, p90 wall {np.percentile(us, 90):.1f} us, "
+                  f"conflict ticks {lim.fallback_ticks}/{len(ticks)}")
 
     # SE(2) closed form vs pinocchio exp6 on the embedded SE(3) motion
     vs = [tuple(float(v) for v in r) for r in rng.uniform(-1, 1, (5000, 3))]

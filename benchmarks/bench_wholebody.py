@@ -5,7 +5,7 @@ Run:  .venv/bin/python benchmarks/bench_wholebody.py [--ticks N]
 Scenario: the subject speeds up to 1.2 m/s walking straight, then turns into a curve (0.1 rad/s), the knee
 swinging +-0.15 m along the walking direction and +-0.05 m vertically at 1 Hz. The states q_k and targets
 of one closed-loop rollout (default tracker) are replayed for every contender, so all solve the same problems
-on the same model. The contenders take turns tick by tick (a changing load hits all alike).
+on the same model. Each contender replays the rows in a block; the blocks repeat twice, in turn.
 
 Our tick = inputs + kinematics + Jacobians + QP assembly + solve + wheels (SteeringLimiter) + output; the
 tracker without its wheel limiter is timed too, to show the wheels' share.
@@ -136,17 +136,20 @@ class Pink:
         self.v_prev = v_ours
 
 
-def run_interleaved(contenders: dict, rows) -> dict:
-    """Medians (wall us, cpu us) per contender; the contenders take turns tick by tick, so a changing load
-    on a shared machine hits all of them alike."""
+def run_blocks(contenders: dict, rows, rounds: int = 2) -> dict:
+    """Medians (wall us, cpu us) per contender. Each contender replays all rows in one block (warm caches, as
+    in a control loop); the blocks are repeated ``rounds`` times in turn, so a load that drifts on a shared
+    machine hits every contender alike."""
     wall = {k: [] for k in contenders}
     cpu = {k: [] for k in contenders}
-    for row in rows:
-        for name, c in contenders.items():
-            t0, c0 = time.perf_counter_ns(), time.process_time_ns()
-            c.tick(row)
-            wall[name].append(time.perf_counter_ns() - t0)
-            cpu[name].append(time.process_time_ns() - c0)
+    for _ in range(rounds):
+        for name, make in contenders.items():
+            c = make()
+            for row in rows:
+                t0, c0 = time.perf_counter_ns(), time.process_time_ns()
+                c.tick(row)
+                wall[name].append(time.perf_counter_ns() - t0)
+                cpu[name].append(time.process_time_ns() - c0)
     return {k: (np.median(wall[k]) / 1e3, np.median(cpu[k]) / 1e3) for k in contenders}
 
 
@@ -159,13 +162,17 @@ def main() -> None:
     rows, counts = scenario(tfs, args.ticks)
     print(f"whole-body tick, {args.ticks} ticks of a walk into a curve with a swinging knee (medians, us)")
     print(f"scenario ticks by tracker status: {counts}")
-    contenders = {f"ours/{name}": Ours(tfs, name) for name in ("daqp", "kkt", "osqp")}
-    contenders["ours/daqp, no wheels"] = Ours(tfs, "daqp", steering=False)
     q0 = rows[0][0]
-    contenders["pink/daqp"] = Pink(tfs, q0, "daqp")
-    contenders["pink/osqp (default tol)"] = Pink(tfs, q0, "osqp")
-    contenders["pink/osqp (tol 1e-9)"] = Pink(tfs, q0, "osqp", eps_abs=1e-9, eps_rel=1e-9)
-    res = run_interleaved(contenders, rows)
+    contenders = {
+        "ours/daqp": lambda: Ours(tfs, "daqp"),
+        "ours/kkt": lambda: Ours(tfs, "kkt"),
+        "ours/osqp": lambda: Ours(tfs, "osqp"),
+        "ours/daqp, no wheels": lambda: Ours(tfs, "daqp", steering=False),
+        "pink/daqp": lambda: Pink(tfs, q0, "daqp"),
+        "pink/osqp (default tol)": lambda: Pink(tfs, q0, "osqp"),
+        "pink/osqp (tol 1e-9)": lambda: Pink(tfs, q0, "osqp", eps_abs=1e-9, eps_rel=1e-9),
+    }
+    res = run_blocks(contenders, rows)
     print(f"load average while measuring: {os.getloadavg()[0]:.1f} (cores: {os.cpu_count()})")
     print(f"{'contender':28s} {'wall':>9s} {'cpu':>9s}")
     for k, (w, c) in res.items():

@@ -16,6 +16,7 @@ from tfs_kin.studies import linear
 from tfs_kin.viz.plots import plot_timeseries_grid
 
 SCHEMES = ("coupled", "simplified", "inverted", "ideal")
+DPI = 72  # small PNGs for the docs
 
 
 def overlay(path, runs: dict, channels, title):
@@ -27,7 +28,7 @@ def overlay(path, runs: dict, channels, title):
         series[f"{c} error (mm)"] = {k: r.error[:, i] * 1e3 for k, r in runs.items()}
         series[f"{c} effort (V)"] = {k: r.u[:, i] for k, r in runs.items()}
         ylabels[f"{c} error (mm)"], ylabels[f"{c} effort (V)"] = "mm", "V"
-    return plot_timeseries_grid(path, first.t, series, ncols=2, title=title, ylabels=ylabels)
+    return plot_timeseries_grid(path, first.t, series, ncols=2, title=title, ylabels=ylabels, dpi=DPI)
 
 
 def main() -> None:
@@ -59,7 +60,7 @@ def main() -> None:
     plot_timeseries_grid(out / "linear_vertical_steps.png", runs["step-up"].t,
                          {f"{a} error (mm)": r.error[:, 0] * 1e3 for a, r in runs.items()}
                          | {f"{a} effort (V)": r.u[:, 0] for a, r in runs.items()},
-                         ncols=2, title="Left vertical axis, step up / step down (7.3, Figure 55)")  # fmt: skip
+                         ncols=2, title="Left vertical axis, step up / down (7.3, Figure 55)", dpi=DPI)  # fmt: skip
 
     for exp, speed in (("tito", None), ("tito", 0.8), ("mimo", 0.8)):
         runs = {s: linear.simulate("gait", s, "walk-calibrated", experiment=exp, speed_mps=speed)[0] for s in SCHEMES}
@@ -83,7 +84,7 @@ def main() -> None:
     plot_timeseries_grid(out / "linear_alignment.png", runs["sensor"].t,
                          {f"{k} |x_rx - x_lx| (mm)": abs(r.y[:, 0] - r.y[:, 1]) * 1e3 for k, r in runs.items()}
                          | {f"{k} effort (V)": {"rx": r.u[:, 0], "lx": r.u[:, 1]} for k, r in runs.items()},
-                         ncols=2, title="100 mm virtual step, alignment schemes (8.3, Figure 73)")  # fmt: skip
+                         ncols=2, title="100 mm virtual step, alignment schemes (8.3, Figure 73)", dpi=DPI)  # fmt: skip
     for k, r in runs.items():
         m = linear.experiment_metrics("alignment", r)
         rows.append((f"virtual step alignment, {k} (8.3)", "< 3 mm", f"{m['alignment_dev_max_mm']:.2f} mm"))

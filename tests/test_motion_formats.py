@@ -157,3 +157,15 @@ def test_detection_by_content_not_extension(tmp_path):
             assert tk.motion.detect_format(odd) == fmt
     with pytest.raises(tk.InputError, match="unknown keyword|unexpected keyword"):
         tk.motion.load(tmp_path / "bvh" / "sample.bvh", floor="keep")
+
+
+def test_trc_rows_with_trailing_tabs(tmp_path):
+    path = samples.write_sample("trc", tmp_path, duration_s=0.3)
+    lines = path.read_text().rstrip("\n").split("\n")
+    tabbed = tmp_path / "tabbed.trc"
+    tabbed.write_text("\n".join(lines[:6] + [ln + "\t" for ln in lines[6:]]) + "\n")
+    assert np.array_equal(tk.motion.load(tabbed)["knee_left"], tk.motion.load(path)["knee_left"])
+    extra = tmp_path / "extra.trc"
+    extra.write_text("\n".join(lines[:6] + [ln + "\t1.0" for ln in lines[6:]]) + "\n")
+    with pytest.raises(tk.MotionFormatError, match="expected"):
+        tk.motion.load(extra)

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..errors import ModelError
+from ..errors import InputError, ModelError
 from ..params import HORIZONTAL_PD, LEGACY_PI_SCHEDULE_THRESHOLD_M, PLATFORM_PD, VERTICAL_PD
+from ..validation import finite_scalar
 
 #: Assumption: time constant of the first-order filter on the sampled derivative, s. ``D(s) = s/(1 + tf s)``.
 DERIVATIVE_FILTER_S = 0.005
@@ -24,6 +25,10 @@ class PD:
     kd_v_s_per_m: float
     tf_s: float = DERIVATIVE_FILTER_S
 
+    def __post_init__(self):
+        for name in ("kp_v_per_m", "kd_v_s_per_m", "tf_s"):
+            object.__setattr__(self, name, finite_scalar(getattr(self, name), f"PD.{name}", nonnegative=True))
+
 
 @dataclass(frozen=True)
 class LegacyPI:
@@ -34,6 +39,13 @@ class LegacyPI:
     ki_v_per_m_s: float
     threshold_m: float = LEGACY_PI_SCHEDULE_THRESHOLD_M
     low_error_scale: float = 0.5
+
+    def __post_init__(self):
+        for name in ("kp_v_per_m", "ki_v_per_m_s", "threshold_m", "low_error_scale"):
+            val = finite_scalar(getattr(self, name), f"LegacyPI.{name}", nonnegative=True)
+            object.__setattr__(self, name, val)
+        if self.low_error_scale > 1.0:
+            raise InputError(f"LegacyPI.low_error_scale: must be within [0, 1], got {self.low_error_scale}")
 
 
 def seed_pd(channel: str, tf_s: float = DERIVATIVE_FILTER_S) -> PD:

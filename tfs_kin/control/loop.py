@@ -10,9 +10,10 @@ sampling pattern (which sensors deliver a sample on a tick):
                                                           encoder quantisation, error-scheduled gain)
     z_{k+1} = Phi_p z_k + Gamma_p nu_k + Psi_p [r_k; n_k]
 
-so each tick costs a handful of small matrix-vector products. The kernel is compiled with numba when it is
-installed (``TFS_KIN_NO_JIT=1`` disables it); the same source runs as plain numpy otherwise, with identical
-results. Friction is evaluated at the start of each tick and held (the only non-exact part).
+so each tick costs a handful of small matrix-vector products. Two kernels implement that tick: the
+vectorised numpy reference :func:`_kernel` and the explicit-loop :func:`_kernel_loops`, which numba compiles
+(cached on disk) when it is installed (``TFS_KIN_NO_JIT=1`` disables it); a test checks they agree.
+Friction is evaluated at the start of each tick and held (the only non-exact part).
 """
 
 from __future__ import annotations
@@ -210,7 +211,8 @@ def _kernel_loops(
                     sg = 1.0 if u[i] > 0.0 else (-1.0 if u[i] < 0.0 else 0.0)
                     fi = -sg * bdiff[i] * vi
                     if fkind[i] == 2:
-                        fi -= s_a1[i] * (np.tanh(s_k1[i] * vi) - np.tanh(s_k2[i] * vi)) + s_a2[i] * np.tanh(s_k3[i] * vi)
+                        stri = s_a1[i] * (np.tanh(s_k1[i] * vi) - np.tanh(s_k2[i] * vi))
+                        fi -= stri + s_a2[i] * np.tanh(s_k3[i] * vi)
                     f[i] = fi
         for i in range(n):
             us_out[k, i] = u[i]
@@ -340,6 +342,8 @@ class ClosedLoop:
         self.dt = finite_scalar(dt, "dt", positive=True)
         self.controller = choice(controller, "controller", ("pd", "legacy-pi"))
         self.quantization_m = finite_scalar(quantization_m, "quantization_m", nonnegative=True)
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise InputError(f"seed: expected a non-negative integer, got {seed!r}")
         self.seed = int(seed)
         if isinstance(params, str):
             self.params_name = params
@@ -356,9 +360,13 @@ class ClosedLoop:
         self.sensor_rate_hz = dict(sensor_rate_hz or {})
         self.noise_std_m = dict(noise_std_m or {})
         for d, what in ((self.sensor_rate_hz, "sensor_rate_hz"), (self.noise_std_m, "noise_std_m")):
-            for key in d:
+            for key, val in d.items():
                 if key not in self.channels:
                     raise InputError(f"{what}: {key!r} is not one of the loop's channels {self.channels}")
+                if val is None and what == "sensor_rate_hz":
+                    continue
+                d[key] = finite_scalar(val, f"{what}[{key!r}]", positive=what == "sensor_rate_hz",
+                                       nonnegative=what == "noise_std_m")  # fmt: skip
         self.gains = {}
         for ch in self.channels:
             g = (gains or {}).get(ch)
@@ -416,6 +424,7 @@ class ClosedLoop:
             if not (pair <= set(HORIZONTAL_AXES) or pair <= set(VERTICAL_AXES)):
                 raise InputError(f"alignment {al.slave}<-{al.master}: pair two horizontal or two vertical axes")
             choice(al.kind, "alignment kind", ("sensor", "master-slave"))
+            finite_scalar(al.k_ms_v_per_m, "alignment k_ms_v_per_m", nonnegative=True)
             i, j = chans.index(al.slave), chans.index(al.master)
             if al.kind == "sensor":
                 ps[i, :] = 0.0

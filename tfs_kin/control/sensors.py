@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ..validation import finite_array, finite_scalar, increasing_time
 
 
 def sample_ticks(n_ticks: int, dt: float, rate_hz: float | None) -> np.ndarray:
@@ -17,10 +18,13 @@ def sample_ticks(n_ticks: int, dt: float, rate_hz: float | None) -> np.ndarray:
     ``None`` (or a rate >= the loop rate) samples every tick. Tick k samples when
     ``floor(k dt rate) > floor((k - 1) dt rate)``; tick 0 always samples.
     """
+    if isinstance(n_ticks, bool) or not isinstance(n_ticks, (int, np.integer)) or n_ticks < 0:
+        raise InputError(f"n_ticks: expected a non-negative integer, got {n_ticks!r}")
+    dt = finite_scalar(dt, "dt", positive=True)
+    if rate_hz is not None:
+        rate_hz = finite_scalar(rate_hz, "rate_hz", positive=True)
     if rate_hz is None or rate_hz * dt >= 1.0 - 1e-12:
         return np.ones(n_ticks, dtype=bool)
-    if not rate_hz > 0.0:
-        raise InputError(f"sensor rate must be > 0 Hz, got {rate_hz}")
     idx = np.floor(np.arange(n_ticks) * dt * rate_hz + 1e-9).astype(np.int64)
     mask = np.ones(n_ticks, dtype=bool)
     mask[1:] = idx[1:] > idx[:-1]
@@ -29,14 +33,19 @@ def sample_ticks(n_ticks: int, dt: float, rate_hz: float | None) -> np.ndarray:
 
 def zoh(values, t, rate_hz: float | None, dt: float) -> np.ndarray:
     """Values on the control ticks ``t`` as a ``rate_hz`` sensor (or reference feed) would hold them."""
-    v = np.asarray(values, dtype=float)
-    mask = sample_ticks(len(t), dt, rate_hz)
+    t = increasing_time(t, "t")
+    v = finite_array(values, "values")
+    if v.ndim == 0 or v.shape[0] != t.size:
+        raise InputError(f"values: need one row per tick ({t.size}), got shape {v.shape}")
+    mask = sample_ticks(t.size, dt, rate_hz)
     idx = np.maximum.accumulate(np.where(mask, np.arange(len(t)), 0))
     return v[idx]
 
 
 def quantize(x, step_m: float):
     """Encoder reading of ``x`` with resolution ``step_m`` (round to nearest); ``step_m = 0`` is exact."""
-    if step_m <= 0.0:
-        return np.asarray(x, dtype=float)
-    return np.floor(np.asarray(x, dtype=float) / step_m + 0.5) * step_m
+    step_m = finite_scalar(step_m, "step_m", nonnegative=True)
+    x = finite_array(x, "x")
+    if step_m == 0.0:
+        return x
+    return np.floor(x / step_m + 0.5) * step_m

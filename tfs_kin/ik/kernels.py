@@ -37,7 +37,9 @@ __all__ = [
     "log3",
     "outside_box",
     "pose_error6",
+    "pose_error_into",
     "saturate",
+    "step_into",
     "step_kernel",
     "svd_step",
     "task_rows",
@@ -78,13 +80,14 @@ def log3(R):
 
 
 @_jit
-def pose_error6(Rc, tc, Rt, pt, axis, rho):
-    """Error e = [e_p; e_r] (world, eqs 118-125), |e_p|, theta and merit |e_p|^2 + (rho theta)^2.
+def pose_error_into(Rc, tc, Rt, pt, axis, rho, e):
+    """Write the error e = [e_p; e_r] (world, eqs 118-125) into ``e`` (6,); return (|e_p|, theta, merit) with
+    merit = |e_p|^2 + (rho theta)^2. (Output buffer rather than a returned array: boxing a returned array
+    costs a few us per call.)
 
     axis < 0: e_r = R_c log3(R_c^T R_t); axis = k in 0..2: e_r = theta n taking R_c[:, k] onto R_t[:, k]
     (antiparallel: pi about R_c's next column).
     """
-    e = np.empty(6)
     for i in range(3):
         e[i] = pt[i] - tc[i]
     if axis < 0:
@@ -109,7 +112,15 @@ def pose_error6(Rc, tc, Rt, pt, axis, rho):
             e[3], e[4], e[5] = math.pi * Rc[0, nxt], math.pi * Rc[1, nxt], math.pi * Rc[2, nxt]
     pos = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
     ang = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
-    return e, pos, ang, pos * pos + rho * rho * ang * ang
+    return pos, ang, pos * pos + rho * rho * ang * ang
+
+
+@_jit
+def pose_error6(Rc, tc, Rt, pt, axis, rho):
+    """(e, |e_p|, theta, merit): :func:`pose_error_into` returning a new error array."""
+    e = np.empty(6)
+    pos, ang, merit = pose_error_into(Rc, tc, Rt, pt, axis, rho, e)
+    return e, pos, ang, merit
 
 
 @_jit
@@ -260,6 +271,22 @@ def svd_step(J, dz, b, use_b, cond_max, damping_max, damping_sigma):
 
 
 @_jit
+def step_into(J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_max, damping_sigma, Jt, dz, dq, dq_ns):
+    """Task rows + truncated-SVD step + box test in one call, into buffers Jt (6, n), dz (6,), dq, dq_ns (n,).
+
+    Returns (m, dropped, sigma_ratio, outside): m task rows (6, or 5 with a free axis) are valid in Jt / dz.
+    """
+    J, z = task_rows(J6, e6, Rc, axis, scale)
+    m = J.shape[0]
+    Jt[:m] = J
+    dz[:m] = z
+    a, c, dropped, ratio = svd_step(J, z, b, use_b, cond_max, damping_max, damping_sigma)
+    dq[:] = a
+    dq_ns[:] = c
+    return m, dropped, ratio, outside_box(dq, dq_ns, lo, hi)
+
+
+@_jit
 def step_kernel(J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_max, damping_sigma):
     """Task rows + truncated-SVD step + box test in one call: (J, dz, dq, dq_ns, dropped, ratio, outside)."""
     J, dz = task_rows(J6, e6, Rc, axis, scale)
@@ -283,35 +310,61 @@ def limited_step(J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_ma
     return saturate(J, dz, dq, dq_ns, b, use_b, lo, hi, cond_max, damping_max, damping_sigma)
 
 
+@_jit
 def saturate(J, dz, dq, dq_ns, b, use_b, lo, hi, cond_max, damping_max, damping_sigma):
-    """Saturation in the null space: fix the joints that leave [lo, hi] at the bound, re-solve the rest."""
+    """Saturation in the null space (Flacco et al. 2012): fix the joints whose step dq + dq_ns leaves
+    [lo, hi] at the bound and re-solve the remaining task J_free dq_free = dz - J_fixed dq_fixed with the free
+    joints, until every joint is inside. Returns new (dq, dq_ns, dropped, ratio); both dq and dq + dq_ns are
+    inside the box."""
+    m, nv = J.shape
+    dq = dq.copy()
+    dq_ns = dq_ns.copy()
     dropped, ratio = 0, 1.0
-    nv = J.shape[1]
-    free = np.ones(nv, dtype=bool)
+    free = np.ones(nv, dtype=np.bool_)
     fixed = np.zeros(nv)
     for _ in range(nv):
-        full = dq + dq_ns
-        viol = free & ((full < lo - 1e-12) | (full > hi + 1e-12))
-        if not viol.any():
+        viol = False
+        for j in range(nv):
+            if free[j]:
+                f = dq[j] + dq_ns[j]
+                if f < lo[j] - 1e-12 or f > hi[j] + 1e-12:
+                    viol = True
+                    fixed[j] = min(hi[j], max(lo[j], f))
+                    free[j] = False
+        if not viol:
             break
-        fixed[viol] = np.clip(full[viol], lo[viol], hi[viol])
-        free &= ~viol
-        dq = fixed.copy()
-        dq_ns = np.zeros(nv)
-        if not free.any():
+        nf = 0
+        for j in range(nv):
+            if free[j]:
+                nf += 1
+        for j in range(nv):
+            if not free[j]:
+                dq[j] = fixed[j]
+                dq_ns[j] = 0.0
+        if nf == 0:
             break
-        sub, sub_ns, dropped, ratio = svd_step(
-            np.ascontiguousarray(J[:, free]),
-            dz - J[:, ~free] @ fixed[~free],
-            np.ascontiguousarray(b[free]),
-            use_b,
-            cond_max,
-            damping_max,
-            damping_sigma,
-        )
-        dq[free] = sub
-        dq_ns[free] = sub_ns
-    # numerical safety: both candidate steps inside the box (null-space part trimmed first)
-    dq = np.clip(dq, lo, hi)
-    dq_ns = np.clip(dq + dq_ns, lo, hi) - dq
+        cols = np.empty(nf, dtype=np.int64)
+        k = 0
+        for j in range(nv):
+            if free[j]:
+                cols[k] = j
+                k += 1
+        Jf = np.empty((m, nf))
+        dzf = dz.copy()
+        for i in range(m):
+            for j in range(nv):
+                if not free[j]:
+                    dzf[i] -= J[i, j] * fixed[j]
+            for k in range(nf):
+                Jf[i, k] = J[i, cols[k]]
+        bf = np.empty(nf)
+        for k in range(nf):
+            bf[k] = b[cols[k]]
+        sub, sub_ns, dropped, ratio = svd_step(Jf, dzf, bf, use_b, cond_max, damping_max, damping_sigma)
+        for k in range(nf):
+            dq[cols[k]] = sub[k]
+            dq_ns[cols[k]] = sub_ns[k]
+    for j in range(nv):  # numerical safety: the null-space part is trimmed first
+        dq[j] = min(hi[j], max(lo[j], dq[j]))
+        dq_ns[j] = min(hi[j], max(lo[j], dq[j] + dq_ns[j])) - dq[j]
     return dq, dq_ns, dropped, ratio

@@ -94,6 +94,7 @@ def track_sequence(
     tol_m: float = 5e-3,
     tol_rad: float = 2.0 * math.pi / 180.0,
     explain: bool = True,
+    predict: bool = True,
     progress=None,
 ) -> TrackResult:
     """Track ``targets`` (sequence of ``pin.SE3``, tool poses) starting from configuration ``q0``.
@@ -102,6 +103,8 @@ def track_sequence(
     step) turns on the speed budget |q_k - q_{k-1}| <= v_max dt_k; ``None`` tracks the path geometrically
     (the speed question is then answered by time scaling). ``obstacles``: None or a list of N capsule lists
     (model frame) for the clearance objective. ``explain`` adds the reason of every untracked sample.
+    ``predict`` (path mode only) starts each solve from the linear extrapolation 2 q_k - q_(k-1) of the last
+    two tracked samples, which usually saves one iteration per sample.
     """
     import time
 
@@ -123,11 +126,17 @@ def track_sequence(
     tracked = np.zeros(n, dtype=bool)
     reasons: list = [None] * n
     q = np.asarray(q0, dtype=float)
+    q_prev = None
     vmax = tracker.velocity_limits
     for k, target in enumerate(targets):
         dq_max = None if dt is None else vmax * dts[k]
         obs = None if obstacles is None else obstacles[k]
-        res = tracker.solve(q, target, dq_max=dq_max, obstacles=obs)
+        start = q
+        if predict and dt is None and q_prev is not None and tracked[k - 1]:
+            # first-order prediction of the joint path: the next sample starts from q + (q - q_prev)
+            start = np.minimum(np.maximum(2.0 * q - q_prev, tracker.lower), tracker.upper)
+        res = tracker.solve(start, target, dq_max=dq_max, obstacles=obs)
+        q_prev = q
         Q[k] = res.q
         pe[k] = res.position_error_m
         re[k] = res.rotation_error_rad

@@ -36,7 +36,7 @@ import pinocchio as pin
 
 from ..errors import InputError, ModelError
 from ..params import PA10_PARAMS
-from .kernels import pose_error6, saturate, step_kernel
+from .kernels import pose_error6, pose_error_into, saturate, step_into
 
 __all__ = ["Capsule", "IkResult", "IkSettings", "PoseTracker", "pose_error"]
 
@@ -161,7 +161,8 @@ class PoseTracker:
     the tool in that frame (a new frame ``"ik_tool"`` is added to a private copy of the model); ``free_axis``:
     ``None`` for a full 6-DOF pose task, or ``"x"``/``"y"``/``"z"`` -- the tool axis whose direction is
     controlled while rotation about it is free (5-DOF). ``velocity_limits`` (rad/s or m/s per joint) default to
-    the model's; joint limits are the model's position limits.
+    the model's; joint limits are the model's position limits. A tracker keeps scratch buffers and a Pinocchio
+    ``Data``: use one per thread / process.
     """
 
     def __init__(
@@ -215,6 +216,8 @@ class PoseTracker:
         self.nv = self.model.nv
         self._axis = -1 if self.free_axis is None else self.free_axis
         self._zero = np.zeros(self.nv)
+        n = self.nv
+        self._buffers = (np.empty(6), np.empty(6), np.empty((6, n)), np.empty(6), np.empty(n), np.empty(n))
         self._prismatic = np.zeros(self.nv, dtype=bool)
         for j in range(1, self.model.njoints):
             jm = self.model.joints[j]
@@ -246,13 +249,13 @@ class PoseTracker:
 
     # ------------------------------------------------------------------------------------------------------
     # hot path: every line below runs once or twice per iteration, so it avoids numpy calls on 3-vectors
-    def _fk_error(self, q: np.ndarray, Rt: np.ndarray, pt: np.ndarray):
-        """(e6, pos, ang, merit, Rc) at q: forward kinematics by Pinocchio, error by the compiled kernel."""
+    def _fk_error(self, q: np.ndarray, Rt: np.ndarray, pt: np.ndarray, e: np.ndarray):
+        """(pos, ang, merit, Rc) at q, error written into ``e``: FK by Pinocchio, error by the compiled kernel."""
         pin.forwardKinematics(self.model, self.data, q)
         M = pin.updateFramePlacement(self.model, self.data, self.frame_id)
         Rc = M.rotation
-        e, pos, ang, merit = pose_error6(Rc, M.translation, Rt, pt, self._axis, self.settings.rot_weight_m)
-        return e, pos, ang, merit, Rc
+        pos, ang, merit = pose_error_into(Rc, M.translation, Rt, pt, self._axis, self.settings.rot_weight_m, e)
+        return pos, ang, merit, Rc
 
     def _nullspace_gradient(self, q: np.ndarray, obstacles) -> np.ndarray | None:
         """b = -(sum of weighted objective gradients), capped at ``nullspace_step_max`` (eq 115's b)."""
@@ -342,7 +345,8 @@ class PoseTracker:
             hi_all = np.minimum(upper, start + budget)
         else:
             lo_all, hi_all = lower, upper
-        e, pos, ang, merit, Rc = self._fk_error(q, Rt, pt)
+        e, e_new, Jt, dz, dq, dq_ns = self._buffers  # scratch (a tracker is not for concurrent use)
+        pos, ang, merit, Rc = self._fk_error(q, Rt, pt, e)
         if not math.isfinite(merit):  # NaN / inf anywhere in q0 or the target propagates here
             what = "q0" if not np.all(np.isfinite(q)) else "target"
             raise InputError(f"{what}: contains NaN or infinite values")
@@ -372,20 +376,21 @@ class PoseTracker:
                 b = self._zero
             lo = lo_all - q
             hi = hi_all - q
-            Jt, dz, dq, dq_ns, dropped, ratio, outside = step_kernel(
-                J, e, Rc, axis, scale, b, use_b, lo, hi, s.cond_max, s.damping_max, s.damping_sigma
+            m, dropped, ratio, outside = step_into(
+                J, e, Rc, axis, scale, b, use_b, lo, hi, s.cond_max, s.damping_max, s.damping_sigma, Jt, dz, dq, dq_ns
             )
+            step, null = dq, dq_ns
             if outside:
-                dq, dq_ns, dropped, ratio = saturate(
-                    Jt, dz, dq, dq_ns, b, use_b, lo, hi, s.cond_max, s.damping_max, s.damping_sigma
+                step, null, dropped, ratio = saturate(
+                    Jt[:m], dz[:m], dq, dq_ns, b, use_b, lo, hi, s.cond_max, s.damping_max, s.damping_sigma
                 )
             accepted = False
-            for cand in (dq + dq_ns, dq) if use_b else (dq,):
+            for cand in (step + null, step) if use_b else (step,):
                 h = 1.0
                 for _ in range(12):
                     qn = q + cand if h == 1.0 else q + h * cand
-                    r = self._fk_error(qn, Rt, pt)
-                    if r[3] < merit:
+                    r = self._fk_error(qn, Rt, pt, e_new)
+                    if r[2] < merit:
                         accepted = True
                         break
                     h *= 0.5
@@ -393,11 +398,12 @@ class PoseTracker:
                     break
             if not accepted:
                 status = "stalled"
-                self._fk_error(q, Rt, pt)  # leave data at the returned configuration
+                self._fk_error(q, Rt, pt, e_new)  # leave data at the returned configuration
                 break
-            gain = merit - r[3]
+            gain = merit - r[2]
             q = qn
-            e, pos, ang, merit, Rc = r
+            pos, ang, merit, Rc = r
+            e, e_new = e_new, e
             if history is not None:
                 history.append(merit)
             if gain <= s.stall_ratio * merit and not (pos <= tol_m and ang <= tol_rad):

@@ -8,6 +8,7 @@ synthetic activity generator (SPEC sections 4 and 11; docs/motion.md).
 
 from __future__ import annotations
 
+from . import samples, sensors, stats
 from .loader import FORMATS, detect_format, load, load_all
 from .pipeline import activity_axes, lowpass, preprocess, relative_to_reference, resample, to_activity_frame
 from .recording import CANONICAL_JOINTS, Recording
@@ -27,6 +28,9 @@ __all__ = [
     "preprocess",
     "relative_to_reference",
     "resample",
+    "samples",
+    "sensors",
+    "stats",
     "synthetic",
     "to_activity_frame",
 ]

@@ -300,7 +300,7 @@ def _chair_rise(t, body, rng, opts):
     # seated: ankles under the knees (shank vertical), hips a thigh length behind the knees
     knee_x = 0.0
     hip_x_seated = knee_x - np.sqrt(max(body.thigh**2 - (seat_hip - (body.ankle_z + body.shank)) ** 2, 0.0))
-    ankle_x = knee_x + 0.05 * h * 0.3
+    ankle_x = knee_x + 0.015 * h  # feet a little in front of the knees
     times = [t0, t0 + 0.35 * T, t0 + T]
     px = _keyframes(t, times, [hip_x_seated, hip_x_seated + 0.25 * (ankle_x - hip_x_seated), ankle_x - 0.02])
     pz = _keyframes(t, [t0 + 0.25 * T, t0 + T], [seat_hip, z_stand])
@@ -356,7 +356,7 @@ def _stairs(t, body, rng, opts, up: bool):
     clear = opts["clearance_m"]
     lead_side = opts["side"]
     other = "right" if lead_side == "left" else "left"
-    jit = 1.0 + 0.03 * rng.standard_normal()
+    jit = 1.0 + 0.03 * float(np.clip(rng.standard_normal(), -1.5, 1.5))  # keeps the seed's 5 s end
     # foot events: (side, t_start, t_end, x_end, z_end); the leg of interest leads (seed 7.3 timing)
     if up:
         start = {lead_side: (0.05, 0.0), other: (0.0, 0.0)}

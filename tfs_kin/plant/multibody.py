@@ -19,9 +19,10 @@ Lateral no-slip: each wheel's lateral velocity ``l_i . (vx - wz y_i, vy + wz x_i
 The admissible platform twists are the null space ``N`` of ``A``; at most 2 constraint directions are enforced
 (the two strongest singular directions of A, and only those stronger than ``PARALLEL_TOL`` of the strongest),
 so a small steering inconsistency of 3+ wheels, or two nearly parallel wheel lines, show up as a slip residual
-(reported) instead of locking the platform or making its motion hypersensitive to the steer angles. With ``T = blockdiag(N, I_4)`` the constrained dynamics
-are the reduced equations ``(T^T M T) s' = T^T (tau - h)``. When the steering turns, N changes: the velocity is
-re-projected onto the new admissible set in the mass metric, ``s = (T^T M T)^-1 T^T M nu`` (the lateral tyre
+(reported) instead of locking the platform or making its motion hypersensitive to the steer angles.
+With ``T = blockdiag(N, I_4)`` the constrained dynamics are the reduced equations
+``(T^T M T) s' = T^T (tau - h)``. When the steering turns, N changes: the velocity is re-projected onto the
+new admissible set in the mass metric, ``s = (T^T M T)^-1 T^T M nu`` (the lateral tyre
 impulse of Gauss's least-constraint principle). Integration is semi-implicit Euler at the control period with
 ``pin.integrate`` for the configuration (exact on the planar joint). The mass matrix depends only on the
 axis positions (the planar joint's velocity is in the base frame) and is refreshed every ``mass_every`` ticks

@@ -16,10 +16,16 @@ One way for data to flow, one tick at a time (1 kHz by default):
    extrapolation is put into ``delta``'s state and Ruckig brings ``delta`` back to rest at 0, jerk-limited. The
    reference is thus continuous in position and velocity with bounded acceleration and jerk, and it does not
    lag (a position-only Ruckig target arrives at rest, which lags a moving target by its braking distance);
-6. **SteeringLimiter** (:mod:`tfs_kin.wheels`): the platform twist (reference + pose feedback) to rate- and
-   acceleration-limited, rigid-body-consistent steer angles and drive speeds;
-7. **servos + plant** (:class:`tfs_kin.plant.PlanarPlant`): per-wheel drive voltage from the speed error and a
-   model feed-forward, per-axis PD with feed-forward (the seed's gains, eqs 19, 27, 38), saturated;
+6. **SteeringLimiter** (:mod:`tfs_kin.wheels`): the platform twist (reference + bounded pose feedback) to rate-
+   and acceleration-limited, rigid-body-consistent steer angles, at the controller rate (``steering="icr"``:
+   the exact ICR inverse instead, rate-limited by the plant's steering servos);
+7. **servos + plant** (:class:`tfs_kin.plant.PlanarPlant`): the platform servo computes the generalized force
+   of a critically damped error response (feed-forward of the reference acceleration and of the damping) and
+   pushes it along the twists the present steer angles admit with the least wheel force; the axes get a PD with
+   the seed's gains (eqs 27, 38) plus feed-forward, decoupling of the platform acceleration (eq 41), the
+   platform's own tracking error, and master-slave alignment of the source side to the detector side (8.3);
+   every voltage is saturated. ``controller="pd"`` drops all feed-forward (the seed's PD, eq 19, per platform
+   DOF);
 8. **supervisor** (optional, e.g. :class:`tfs_kin.safety.Supervisor`): called every tick with the encoder
    readings; when it disables the drives the same tick's voltages are zero and the brakes hold;
 9. **metrics** (SPEC section 9) and the **feasibility bound** (:mod:`.follow_bound`) -> :class:`StudyResult`.
@@ -73,7 +79,7 @@ class FollowConfig:
     dt: float = 1e-3
     controller_hz: float = 100.0
     #: prediction horizon of the controllers beyond "now" (s): covers the servo lag
-    lookahead_s: float = 0.02
+    lookahead_s: float = 0.0
     #: jerk limit of the axes' reference blend (m/s^3). Assumption: the axes reach their 8 m/s^2 planning
     #: acceleration within ~10 ms (their electrical time constant is far shorter; LIMITS.jerk_mps3 = 200 would
     #: take 40 ms and the blend of successive plans would wander)
@@ -82,6 +88,8 @@ class FollowConfig:
     steer_gain_per_s: float = 3.0
     #: process noise of the torso-heading filter (rad^2/s^3): small = follow the course, not the gait sway
     heading_process_noise: float = 0.05
+    #: process noise of the joint filter (m^2/s^3)
+    joint_process_noise: float = 20.0
     #: 1: the blend also carries the velocity jump between plans (C1 reference); 0: position only (C0)
     blend_velocity: float = 0.0
     sensors: SensorConfig = field(default_factory=SensorConfig)
@@ -151,22 +159,13 @@ def _icr_flip(icr, twist, current):
     return ang, np.where(flip, -spd, spd)
 
 
-def _icr_command(icr, twist, plant):
-    """Steer towards the ICR solution of ``twist``; drive only the part of it that the wheels' *present*
-    angles admit (projection on the plant's admissible twists), so that no wheel fights another while the
-    steering servos turn. Returns (angles, speeds, realised twist)."""
-    ang, _ = _icr_flip(icr, twist, plant.steer)
-    N = plant._basis()
-    ach = N @ (N.T @ np.asarray(twist, dtype=float))
-    return ang, plant._W @ ach, ach
-
-
 class _Estimators:
     """Joint (3-D) and torso (x, y, yaw) filters fed by the sensor queues."""
 
-    def __init__(self, sc: SensorConfig, heading_q: float = 0.2):
+    def __init__(self, sc: SensorConfig, heading_q: float = 0.2, joint_q: float = 5.0):
         self.joint = KinematicFilter(
-            3, order=1, process_noise=20.0, measurement_noise=max(sc.camera_noise_m, 1e-4),
+            3, order=1, process_noise=joint_q, measurement_noise=max(sc.camera_noise_m, 1e-4), gate_floor=0.05,
+            coast_s=0.1,
             stale_s=sc.camera_latency_s + 1.5 / sc.camera_hz,
         )
         stale = sc.laser_latency_s + 1.5 / sc.laser_hz
@@ -298,7 +297,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     pd_scale = np.array([1.0, 1.0, M[2, 2] / M[0, 0]])
     n = plant.n
 
-    est = _Estimators(sc, cfg.heading_process_noise)
+    est = _Estimators(sc, cfg.heading_process_noise, cfg.joint_process_noise)
     cam_q: list = []  # (t_arrive, t_capture, z)
     las_q: list = []
     ic = il = 0
@@ -333,6 +332,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     step_plant = plant.step_unchecked
     report_every = max(1, K // 50)
     drives_on = True
+    loop0 = time.perf_counter()
     for k in range(K):
         t = k * dt
         q = plant.q
@@ -481,7 +481,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             S_pred[k] = True, True
         if progress is not None and k % report_every == 0:
             progress(k / K)
-    loop_wall = time.perf_counter() - wall0
+    loop_wall = time.perf_counter() - loop0
     series = {
         "t": mot.t, "pose": S_pose, "axes": S_axes, "nu": S_nu, "u_drive": S_ud, "u_axes": S_ua,
         "steer": S_steer, "speed_cmd": S_speed, "ref": S_ref, "blend": S_blend, "predicting": S_pred, "xray_on": S_xray,
@@ -492,6 +492,9 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     metrics = follow_metrics(series, mot, plant, geo, limiter)
     metrics["controller_ticks"] = ctrl_ticks
     metrics["steering_fallback_ticks"] = fallback_ticks
+    #: simulated time / wall time of the closed loop alone (the JSON timing counts the whole run: motion
+    #: generation, loop, metrics and the bound's LPs)
+    metrics["loop_realtime_factor"] = mot.duration_s / loop_wall if loop_wall > 0 else None
     extra = {}
     if cfg.bound:
         from .follow_bound import feasibility_bound

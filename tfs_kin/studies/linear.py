@@ -29,7 +29,7 @@ from ..dynamics.calibration import WALK_DURATION_S, WALK_INPUT_HZ, described_wal
 from ..dynamics.channels import PARAM_SETS, channel_parameters
 from ..dynamics.multibody import physical_params
 from ..errors import InputError
-from ..metrics import effort_pct, error_stats_mm, travel_used_mm
+from ..metrics import error_stats_mm, travel_used_mm
 from ..params import GEOMETRY, RATES, SEED
 from ..report import StudyResult
 from ..validation import choice, finite_scalar
@@ -187,7 +187,10 @@ def experiment_metrics(experiment: str, res) -> dict:
         if a in ch and b in ch:
             devs.append(np.max(np.abs(y[:, ch.index(a)] - y[:, ch.index(b)])))
     metrics["alignment_dev_max_mm"] = float(max(devs) * 1e3) if devs else None
-    metrics["effort_max_pct"] = {c: effort_pct(u[:, i]) for i, c in enumerate(ch)}
+    # effort: max |u| as % of the saturation limit on the side it acts (a vertical's range is shifted by u_g)
+    up = np.max(u, axis=0) / res.saturation_v[:, 1]
+    down = np.max(-u, axis=0) / -res.saturation_v[:, 0]
+    metrics["effort_max_pct"] = {c: float(100.0 * max(up[i], down[i], 0.0)) for i, c in enumerate(ch)}
     lo, hi = res.saturation_v[:, 0], res.saturation_v[:, 1]
     at_limit = (u <= lo + 1e-9) | (u >= hi - 1e-9)
     metrics["time_saturated_s"] = {c: float(np.count_nonzero(at_limit[:, i]) * dt) for i, c in enumerate(ch)}

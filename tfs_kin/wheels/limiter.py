@@ -122,6 +122,9 @@ class SteeringLimiter:
         self.search_margin = 0.25
         #: relative precision of the step search (the step taken is at least 1 - this of the largest feasible)
         self.search_tolerance = 1e-2
+        #: braking-envelope excess (units of max_steer_accel dt) tolerated when plainly continuing: the envelope
+        #: is a look-ahead preference, not a limit
+        self.envelope_slack = 0.05
         self._inv_dt = 1.0 / self.dt
         self._half_acc_dt = 0.5 * self.max_steer_accel * self.dt
         self._inv_acc_dt = 1.0 / (self.max_steer_accel * self.dt)
@@ -161,6 +164,7 @@ class SteeringLimiter:
         self._goal = [None] * self.n
         self._target_peak = None
         self._rest_goals = None
+        self._last_s = 1.0
         self.fallback_ticks = 0
         self.last_excess = 0.0
 
@@ -211,6 +215,8 @@ class SteeringLimiter:
         zero = zero_rel * top
         g_rate = g_soft = g_env = -_INF
         k_lo, k_hi = 0.0, _INF
+        k_lo_m, k_hi_m = 0.0, _INF
+        accm = acc * (1.0 - margin)
         peak = 0.0
         nb = []
         ns = []
@@ -264,55 +270,48 @@ class SteeringLimiter:
                     e = (abs(d) / dt - half - math.sqrt(half * half + two_a * abs(rem))) * inv_acc_dt
                     if e > g_env:
                         g_env = e
-            # scales keeping |k sig - s_old| <= acc and |k sig| <= vmax
+            # scales keeping |k sig - s_old| <= acc and |k sig| <= vmax (and with the reduced budget accm)
             so = s_old[i]
-            if sig > 0.0:
-                lo = (so - acc) / sig
-                hi = (so + acc) / sig
-                c = vmax / sig
-                if c < hi:
-                    hi = c
+            if sig != 0.0:
+                inv = 1.0 / sig
+                if inv < 0.0:
+                    inv = -inv
+                    so = -so
+                    sig = -sig
+                    ns.append(-sig)
+                else:
+                    ns.append(sig)
                 if sig > peak:
                     peak = sig
-            elif sig < 0.0:
-                lo = (so + acc) / sig
-                hi = (so - acc) / sig
-                c = -vmax / sig
+                c = vmax * inv
+                lo = (so - acc) * inv
+                hi = (so + acc) * inv
                 if c < hi:
                     hi = c
-                if -sig > peak:
-                    peak = -sig
-            elif abs(so) <= acc:
-                lo, hi = 0.0, _INF
+                lo_m = (so - accm) * inv
+                hi_m = (so + accm) * inv
+                if c < hi_m:
+                    hi_m = c
             else:
-                lo, hi = _INF, -_INF
+                ns.append(0.0)
+                a_so = abs(so)
+                lo, hi = (0.0, _INF) if a_so <= acc else (_INF, -_INF)
+                lo_m, hi_m = (0.0, _INF) if a_so <= accm else (_INF, -_INF)
             if lo > k_lo:
                 k_lo = lo
             if hi < k_hi:
                 k_hi = hi
+            if lo_m > k_lo_m:
+                k_lo_m = lo_m
+            if hi_m < k_hi_m:
+                k_hi_m = hi_m
             nb.append(d)
-            ns.append(sig)
             i += 1
         g_rate -= 1.0
         g_soft -= 1.0
         if margin and g_rate > -1.0:
             # steering: keep part of the drive budget for the speed-ratio drift of continuing next tick
-            acc *= 1.0 - margin
-            k_lo, k_hi = 0.0, _INF
-            for i in range(len(ns)):
-                sig, so = ns[i], s_old[i]
-                if sig > 0.0:
-                    lo, hi = (so - acc) / sig, min((so + acc) / sig, vmax / sig)
-                elif sig < 0.0:
-                    lo, hi = (so + acc) / sig, min((so - acc) / sig, -vmax / sig)
-                elif abs(so) <= acc:
-                    lo, hi = 0.0, _INF
-                else:
-                    lo, hi = _INF, -_INF
-                if lo > k_lo:
-                    k_lo = lo
-                if hi < k_hi:
-                    k_hi = hi
+            k_lo, k_hi, acc = k_lo_m, k_hi_m, accm
         tp = self._target_peak
         want = (tp / peak if peak > 0.0 else 1.0) if tp is not None else 1.0
         if k_lo <= k_hi:
@@ -334,7 +333,7 @@ class SteeringLimiter:
         """The hold candidate: the current twist with the current commands unchanged (headings and speeds), so
         steer rate, drive speed and drive acceleration hold trivially; only stopping the steer rates can exceed
         the steer acceleration. Same return layout as :meth:`_eval`."""
-        ga = max(abs(w) for w in self._w) * self.dt * self.dt * self._k_acc - 1.0
+        ga = max(abs(w) for w in self._w) * self.dt * self._k_acc - 1.0
         return -1.0, ga, -_INF, -1.0, 1.0, [0.0] * self.n, list(self._s)
 
     def _search(self, p, t, budget, p_eval=None):
@@ -348,20 +347,34 @@ class SteeringLimiter:
             gr, ga, ge, gd, k, nb, ns = self._eval(c[0], c[1], c[2], margin)
             return max(gr, gd - b_drive, ga - b_acc, ge - b_env), k, nb, ns
 
-        g_t, k, nb, ns = score(t)
-        if g_t <= 0.0:
-            return (k * t[0], k * t[1], k * t[2]), nb, ns
         if p_eval is None:
             g_p, k, best_b, best_s = score(p)
         else:
             gr, ga, ge, gd, k, best_b, best_s = p_eval
             g_p = max(gr, gd - b_drive, ga - b_acc, ge - b_env)
         best = (k * p[0], k * p[1], k * p[2])
-        lo, hi, g_lo, g_hi = 0.0, 1.0, g_p, g_t
         dx, dy, dw = t[0] - p[0], t[1] - p[1], t[2] - p[2]
+        tol = self.search_tolerance
+        lo, g_lo, hi, g_hi = 0.0, g_p, 1.0, None
+        warm = self._last_s  # a tracking tick usually allows about the same step as the previous one
+        if 0.0 < warm < 1.0:
+            c = (p[0] + warm * dx, p[1] + warm * dy, p[2] + warm * dw)
+            g, k, cb, cs = score(c)
+            if g <= 0.0:
+                lo, g_lo, best, best_b, best_s = warm, g, (k * c[0], k * c[1], k * c[2]), cb, cs
+                if g > -tol:
+                    return best, best_b, best_s  # a limit is used to within the tolerance: done
+            else:
+                hi, g_hi = warm, g
+        if g_hi is None:
+            g_t, k, nb, ns = score(t)
+            if g_t <= 0.0:
+                self._last_s = 1.0
+                return (k * t[0], k * t[1], k * t[2]), nb, ns
+            g_hi = g_t
         side = 0
         for _ in range(self.search_iterations):
-            if lo > 0.0 and (hi - lo < self.search_tolerance * hi or g_lo > -self.search_tolerance):
+            if lo > 0.0 and (hi - lo < tol * hi or g_lo > -tol):
                 break  # the largest step is known to this fraction, or a limit is used to within it
             # Illinois false position, kept away from the bracket ends
             s = lo + (hi - lo) * (g_lo / (g_lo - g_hi)) if g_hi > g_lo else 0.5 * (lo + hi)
@@ -378,6 +391,7 @@ class SteeringLimiter:
                 if side == 1:
                     g_lo *= 0.5
                 side = 1
+        self._last_s = lo
         return best, best_b, best_s
 
     def _continuation(self):
@@ -390,6 +404,10 @@ class SteeringLimiter:
         xi, dxi = self._xi, self._dxi
         if dxi == (0.0, 0.0, 0.0):
             return xi, self._eval(*xi)
+        c1 = (xi[0] + dxi[0], xi[1] + dxi[1], xi[2] + dxi[2])
+        ev1 = self._eval(*c1)
+        if ev1[0] <= 0.0 and ev1[1] <= 0.0 and ev1[3] <= 0.0 and ev1[2] <= self.envelope_slack:
+            return c1, ev1  # plain continuation (the common case while tracking)
         dt = self.dt
         tol = self.max_steer_accel * dt * dt
         half, two_a = self._half_acc_dt, 2.0 * self.max_steer_accel
@@ -416,9 +434,9 @@ class SteeringLimiter:
         lam = 1.0
         best, best_key = xi, None
         prev_lam, prev_nb = 0.0, [0.0] * self.n  # heading steps are 0 at lambda = 0 (no motion)
-        for _ in range(6):
+        for it in range(6):
             c = (xi[0] + lam * dxi[0], xi[1] + lam * dxi[1], xi[2] + lam * dxi[2])
-            ev = self._eval(*c)
+            ev = ev1 if it == 0 else self._eval(*c)
             gr, ga, ge, gd, _, nb, _ = ev
             key = (max(gr, gd) > 0.0, max(ga, 0.0), max(ge, 0.0))
             if best_key is None or key < best_key:

@@ -11,8 +11,8 @@ tracker then falls back, see its docs).
   active set, a few microseconds for this size. **Default**: fastest measured and exact (benchmarks/).
 * ``"kkt"`` -- closed form ``z = -H^{-1} g`` when it satisfies every inequality (no constraint active),
   otherwise DAQP.
-* ``"osqp"`` -- one persistent OSQP instance, set up once and ``update()``-d every tick (q, l, u; P only when
-  it changed), warm-started, tight tolerances and solution polishing.
+* ``"osqp"`` -- one persistent OSQP instance, set up once and ``update()``-d every tick (q, l, u and the values
+  of P, whose sparsity pattern is fixed), warm-started, eps 1e-9, convergence checked every 10 iterations.
 * ``"qpsolvers:<name>"`` -- any solver through ``qpsolvers.solve_qp`` (sets the solver up on every call: slow,
   for cross-checks).
 """
@@ -94,14 +94,13 @@ class OsqpBackend(_Packed):
             for i in range(j + 1):
                 rows.append(i)
                 cols.append(j)
-        self._tri = (np.array(rows), np.array(cols))
+        self._tri_flat = np.array(rows) * n + np.array(cols)  # row-major flat indices of the upper triangle
         indptr = np.concatenate(([0], np.cumsum(np.arange(1, n + 1))))
         self._p_shape = (n, n)
         self._p_struct = (np.array(rows), indptr)
         self._A = sp.csc_matrix(np.vstack((np.eye(n), self.G)))
         self._osqp = osqp.OSQP
         self._prob = None
-        self._last_px = None
         self.eps = eps
         self.last_iterations = 0
 
@@ -119,19 +118,18 @@ class OsqpBackend(_Packed):
             eps_rel=self.eps,
             polishing=False,
             warm_starting=True,
+            check_termination=10,
+            scaling=0,
+            adaptive_rho=False,
             max_iter=20000,
         )
 
     def solve_packed(self, H, g, bl, bu):
-        px = H[self._tri]
+        px = H.take(self._tri_flat)
         if self._prob is None:
             self._setup(px, g, bl, bu)
-            self._last_px = px
-        elif not np.array_equal(px, self._last_px):
-            self._prob.update(q=g, l=bl, u=bu, Px=px)
-            self._last_px = px
         else:
-            self._prob.update(q=g, l=bl, u=bu)
+            self._prob.update(q=g, l=bl, u=bu, Px=px)
         res = self._prob.solve(raise_error=False)
         self.last_iterations = res.info.iter
         return res.x, res.info.status_val == 1

@@ -391,8 +391,10 @@ class WholeBodyTracker:
                 zl_v = max(alo[2] - 0.5 * dz, alo[3] + 0.5 * dz)
                 zh_v = min(ahi[2] - 0.5 * dz, ahi[3] + 0.5 * dz)
                 mode, message = "relaxed", "alignment drift correction limited by the axis limits"
-            zlo[:] = (plo[0], plo[1], plo[2], zl_h, zl_v)
-            zhi[:] = (phi[0], phi[1], phi[2], zh_h, zh_v)
+            lo_l = (plo[0], plo[1], plo[2], zl_h, zl_v)
+            hi_l = (phi[0], phi[1], phi[2], zh_h, zh_v)
+            zlo[:] = lo_l
+            zhi[:] = hi_l
 
         # --- solve --------------------------------------------------------------------------------------
         z = None
@@ -409,7 +411,10 @@ class WholeBodyTracker:
             if not ok and self._rescue is not self.backend:
                 z, ok = self._rescue.solve_packed(H, g, self._bl, self._bu)
                 mode, message = "relaxed", f"{self.backend.name} failed; solved by daqp"
-            if not ok or not math.isfinite(z.sum()):
+            if ok:
+                zl = z.tolist()
+                ok = math.isfinite(sum(zl))
+            if not ok:
                 mode, message, z = "braking", "no QP solver succeeded", None
         if z is None:
             tw = self.platform_limits.brake(np.asarray(u_prev[:3]), dt)
@@ -417,8 +422,9 @@ class WholeBodyTracker:
             vh, vv = 0.5 * float(ax[0] + ax[1]), 0.5 * float(ax[2] + ax[3])
             u = [float(tw[0]), float(tw[1]), float(tw[2]), vh, vh, vv, vv]
         else:
-            np.clip(z, zlo, zhi, out=z)  # drop solver tolerance from the box
-            z0, z1, z2, z3, z4 = z.tolist()
+            # drop solver tolerance from the box (the equalities need no such step)
+            z0, z1, z2, z3, z4 = (min(max(zl[i], lo_l[i]), hi_l[i]) for i in range(NZ))
+            z[:] = (z0, z1, z2, z3, z4)
             u = [z0, z1, z2, z3 + 0.5 * dx, z3 - 0.5 * dx, z4 + 0.5 * dz, z4 - 0.5 * dz]
 
         # --- wheels -------------------------------------------------------------------------------------

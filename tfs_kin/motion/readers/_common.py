@@ -68,14 +68,10 @@ def numeric_table(
             f"only {len(lines)} data row(s); need at least {min_rows}", path, first_line_no + len(lines)
         )
     text = "\n".join(lines)
-    if delimiter == "\t" and _has_empty_field(text):
-        text = _EMPTY_FIELD.sub("nan", text)
-    try:
-        data = np.loadtxt(io.StringIO(text), delimiter=delimiter, dtype=float, ndmin=2, comments=None)
-        ok = data.shape == (len(lines), ncols)  # loadtxt skips blank lines: a row count mismatch is an error
-    except ValueError:
-        ok = False
-    if not ok:
+    data = _loadtxt(text, delimiter, len(lines), ncols)
+    if data is None and delimiter == "\t":  # optimistic first pass failed: empty cells are gaps, retry
+        data = _loadtxt(_EMPTY_FIELD.sub("nan", text), delimiter, len(lines), ncols)
+    if data is None:
         _locate_error(lines, path, first_line_no, ncols, delimiter)
         raise MotionFormatError("unreadable numeric table", path, first_line_no)  # pragma: no cover
     bad = ~np.isfinite(data)
@@ -87,8 +83,13 @@ def numeric_table(
     return data
 
 
-def _has_empty_field(text: str) -> bool:
-    return "\t\t" in text or "\t\n" in text or "\n\t" in text or text[:1] == "\t" or text[-1:] == "\t"
+def _loadtxt(text: str, delimiter: str | None, nrows: int, ncols: int) -> np.ndarray | None:
+    """``numpy.loadtxt`` or None when it fails or the shape is not (nrows, ncols) (it skips blank lines)."""
+    try:
+        data = np.loadtxt(io.StringIO(text), delimiter=delimiter, dtype=float, ndmin=2, comments=None)
+    except ValueError:
+        return None
+    return data if data.shape == (nrows, ncols) else None
 
 
 def _locate_error(lines, path, first_line_no, ncols, delimiter) -> None:

@@ -33,6 +33,13 @@ _ROLES = {
 _REQUIRED = ("LASI", "RASI", "LPSI", "RPSI", "LKNE", "RKNE", "LANK", "RANK")
 
 
+def _drop_trailing_empty(line: str, ncols: int) -> str:
+    parts = line.split("\t")
+    if any(p.strip() for p in parts[ncols:]):
+        return line  # real extra data: numeric_table reports the wrong field count
+    return "\t".join(parts[:ncols])
+
+
 def sniff(text: str) -> bool:
     return text.lstrip().startswith("PathFileType")
 
@@ -73,6 +80,8 @@ def read(path: Path, *, up_axis: str = "y", text: str | None = None) -> Recordin
     while data_lines and not data_lines[-1].strip():
         data_lines.pop()
     ncols = 2 + 3 * n_markers
+    # some exporters end every row with a tab: drop empty fields beyond the declared columns
+    data_lines = [_drop_trailing_empty(ln, ncols) if ln.count("\t") >= ncols else ln for ln in data_lines]
     table = numeric_table(data_lines, path, k + 1, ncols, "\t")
     time = table[:, 1]
     check_time(time, path, k + 1)

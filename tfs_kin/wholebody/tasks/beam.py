@@ -36,18 +36,22 @@ class BeamTask:
             raise InputError(f"BeamTask: weight and gain must be finite and > 0, got {weight}, {gain}")
         self.weight = float(weight)
         self.gain = float(gain)
+        self._sw = math.sqrt(self.weight)
         self._e = np.zeros((2, 3))
+        self._e[1, 2] = self._sw
+        self._views = None
 
     def fill(self, ctx, a_out: np.ndarray, b_out: np.ndarray) -> None:
         """Write the 4 weighted rows (source x, z; detector x, z) into ``a_out`` (4, 7) and ``b_out`` (4,)."""
-        c, s, sw = ctx.cos, ctx.sin, math.sqrt(self.weight)
+        c, s, sw = ctx.cos, ctx.sin, self._sw
         e = self._e
         e[0, 0], e[0, 1] = sw * c, sw * s
-        e[1, 2] = sw
-        np.dot(e, ctx.J_source, out=a_out[0:2])
-        np.dot(e, ctx.J_detector, out=a_out[2:4])
+        if self._views is None or self._views[0].base is not a_out.base:
+            self._views = (a_out[0:2], a_out[2:4])
+        np.dot(e, ctx.J_source, out=self._views[0])
+        np.dot(e, ctx.J_detector, out=self._views[1])
         tx, ty, tz = ctx.target
-        ps, pd = ctx.p_source, ctx.p_detector
+        ps, pd = ctx.p_source.tolist(), ctx.p_detector.tolist()
         # the image plane turns with the platform: d e1/dt = wz e2, so d r_x/dt gains wz e2^T (p_f - p_t)
         a_out[0, 2] += sw * (-s * (ps[0] - tx) + c * (ps[1] - ty))
         a_out[2, 2] += sw * (-s * (pd[0] - tx) + c * (pd[1] - ty))
