@@ -329,6 +329,43 @@ class SteeringLimiter:
             ns = [k * v for v in ns]
         return g_rate, g_soft, g_env, g_drive, k, nb, ns
 
+    def _resolve_conflict(self, base, ev):
+        """Continuing breaks the steer rate or no drive scale fits every wheel: a genuine conflict between the
+        limits (the drive speeds cannot follow the steering, or the steering must stop faster than it can).
+        Slowing the steering (lambda < 1 on the previous step) trades steer-acceleration excess for drive-
+        acceleration excess; golden-section search on lambda in [0, 1] for the least of the larger one (lambda = 0
+        is the hold, whose only excess is stopping the steer rates)."""
+        xi, dxi = self._xi, self._dxi
+
+        def cost(lam):
+            if lam == 0.0:
+                e = self._hold()
+                return max(e[1], 0.0), xi, e
+            c = (xi[0] + lam * dxi[0], xi[1] + lam * dxi[1], xi[2] + lam * dxi[2])
+            e = self._eval(*c)
+            if e[0] > 0.0:
+                return _INF, c, e  # the steer rate is never exceeded
+            return max(e[1], e[3], 0.0), c, e
+
+        best = min((cost(0.0), cost(1.0) if ev[0] <= 0.0 else (_INF, base, ev)), key=lambda r: r[0])
+        lo, hi = 0.0, 1.0
+        phi = 0.5 * (math.sqrt(5.0) - 1.0)
+        a, b = hi - phi * (hi - lo), lo + phi * (hi - lo)
+        fa, fb = cost(a), cost(b)
+        for _ in range(10):
+            if fa[0] < fb[0]:
+                hi, b, fb = b, a, fa
+                a = hi - phi * (hi - lo)
+                fa = cost(a)
+            else:
+                lo, a, fa = a, b, fb
+                b = lo + phi * (hi - lo)
+                fb = cost(b)
+        for cand in (fa, fb):
+            if cand[0] < best[0]:
+                best = cand
+        return best[1], best[2]
+
     def _hold(self):
         """The hold candidate: the current twist with the current commands unchanged (headings and speeds), so
         steer rate, drive speed and drive acceleration hold trivially; only stopping the steer rates can exceed
@@ -568,12 +605,7 @@ class SteeringLimiter:
         ]
         base, ev = self._continuation()
         if ev[0] > 0.0 or ev[3] > 0.0:
-            # continuing breaks the steer rate or no drive scale fits every wheel: a genuine conflict between
-            # the limits (the drive speeds cannot follow the steering). Take the smaller normalised excess:
-            # hold (stops the steer rates: steer acceleration) or continue (least drive-acceleration excess).
-            hv = self._hold()
-            if ev[0] > 0.0 or hv[1] <= ev[3]:
-                base, ev = self._xi, hv
+            base, ev = self._resolve_conflict(base, ev)
         budget = (max(ev[1], 0.0), max(ev[2], 0.0), max(ev[3], 0.0))
         # when no continuation keeps the steer acceleration (budget > 0) this is the least excess found, and the
         # search then makes as much progress as that excess allows; _commit counts it in fallback_ticks
