@@ -99,3 +99,13 @@ def test_bad_inputs_are_typed(tmp_path, capsys):
     code = main(["follow", "--data", str(bad), "--no-bound"])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize(("variant", "joint", "side", "controller"),
+                         [("4miwd", "hip", "right", "wholebody"), ("2miwd", "ankle", "left", "pd")])
+def test_variants_joints_and_controllers_run(variant, joint, side, controller):
+    run = run_follow(FollowConfig(activity="gait", variant=variant, joint=joint, side=side, controller=controller,
+                                  duration_s=0.5, bound=False))
+    assert run.result.inputs["joint_name"] == f"{joint}_{side}"
+    assert run.series["steer"].shape[1] == (4 if variant == "4miwd" else 2)
+    assert np.all(np.isfinite(run.series["pose"]))

@@ -249,10 +249,50 @@ def test_inverse_never_returns_nan(twist):
     assert_typed_error_or_finite(lambda: solver().inverse(tuple(twist)))
 
 
+def test_inverse_batch_property_10k():
+    """10^4 random twists in one vectorised call (seeded): finite states and forward(inverse(t)) == t (for
+    moving wheels); the same
+    batch with one NaN row anywhere is a typed error, never a partly-NaN result."""
+    rng = np.random.default_rng(10)
+    twists = rng.normal(0.0, [1.0, 1.0, 1.5], size=(10_000, 3)) * rng.choice([1e-6, 1.0, 1e3], size=(10_000, 1))
+    st_all = solver().inverse(twists)
+    angles, speeds = np.asarray(st_all.angles), np.asarray(st_all.speeds)
+    assert angles.shape == speeds.shape == (10_000, len(tfs().miwd_positions()))
+    assert np.all(np.isfinite(angles)) and np.all(np.isfinite(speeds))
+    assert np.all(angles > -np.pi - 1e-12) and np.all(angles <= np.pi + 1e-12)
+    moving = np.flatnonzero(np.all(np.abs(speeds) > 1e-3, axis=1))  # ~0 speed: documented angle hold
+    for k in rng.choice(moving, size=20, replace=False):
+        twist, _ = solver().forward(angles[k], speeds[k])
+        np.testing.assert_allclose(twist, twists[k], rtol=1e-6, atol=1e-9)
+    for k in (0, 4_321, 9_999):
+        bad = twists.copy()
+        bad[k, k % 3] = NAN if k % 2 else INF
+        assert_typed_error(lambda b=bad: solver().inverse(b))
+
+
+_INJECT_TEXT = st.text(alphabet="estopbumrnaigwhkl-@0123456789.+eE \tnaninf", max_size=16)
+
+
+@settings(max_examples=300, deadline=None)
+@given(_INJECT_TEXT)
+def test_parse_inject_fuzz(text):
+    """Any string: a valid Injection with a finite time >= 0 and a known fault, or a typed error."""
+    try:
+        inj = tk.safety.parse_inject(text)
+    except TfsKinError:
+        return
+    except Exception as exc:  # noqa: BLE001
+        pytest.fail(f"raw {type(exc).__name__} for {text!r}: {exc}")
+    fields = {k: getattr(inj, k) for k in dir(inj) if not k.startswith("_") and not callable(getattr(inj, k))}
+    times = [v for v in fields.values() if isinstance(v, float)]
+    assert times and all(math.isfinite(t) and t >= 0.0 for t in times), (text, fields)
+    assert any(v in tk.safety.FAULTS for v in fields.values() if isinstance(v, str)), (text, fields)
+
+
 # --------------------------------------------------------------------------------------------------- ik
 IK_CASES = {
     "pinv-nan": lambda: tk.ik.svd_pinv(np.full((6, 7), NAN)),
-    "pinv-inf": lambda: tk.ik.svd_pinv(np.eye(6) * INF),
+    "pinv-inf": lambda: tk.ik.svd_pinv(np.diag([INF, 1.0, 1.0, 1.0, 1.0, 1.0])),
     "pinv-1d": lambda: tk.ik.svd_pinv(np.ones(6)),
     "pinv-3d": lambda: tk.ik.svd_pinv(np.ones((2, 3, 4))),
     "pinv-empty": lambda: tk.ik.svd_pinv(np.zeros((0, 0))),

@@ -171,10 +171,10 @@ def test_log3_and_axis_error():
     for _ in range(500):
         w = rng.normal(size=3)
         w *= rng.uniform(0.0, np.pi) / np.linalg.norm(w)
-        R = pin.exp3(w)
+        R = np.ascontiguousarray(pin.exp3(w))  # the layout the tracker passes (R_c^T R_t)
         assert np.allclose(log3(R), pin.log3(R), atol=1e-7)
     for th in (0.0, 1e-9, np.pi - 1e-6, np.pi):
-        R = pin.exp3(np.array([0.0, th, 0.0]))
+        R = np.ascontiguousarray(pin.exp3(np.array([0.0, th, 0.0])))
         assert np.allclose(pin.exp3(log3(R)), R, atol=1e-6)
     # free axis: only the direction of column 0 matters
     Rt = pin.exp3(np.array([0.0, 0.0, 0.3]))

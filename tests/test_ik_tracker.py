@@ -168,3 +168,24 @@ def test_reach_test_is_exact_for_the_arm(arms):
     r1 = Pa10Reach(arms[1].model)
     far = pin.SE3(np.eye(3), np.array([1.5, 0.0, 0.317 + 0.5]))
     assert r1.reachable(far) and not reach.reachable(far)
+
+
+def test_sequence_prediction_saves_iterations_without_drift(arms):
+    trk = PoseTracker(arms[2].model, tool=TOOL, free_axis="x")
+    t = np.linspace(0.0, 1.0, 200)
+    base = np.array([0.1, -0.1, 0.2, 0.6, 0.1, 1.2, 0.2, 0.8, 0.1])
+    path = base + 0.3 * np.sin(2 * np.pi * np.outer(t, np.linspace(0.5, 1.5, 9)))
+    targets = [trk.placement(q) for q in path]
+    plain = track_sequence(trk, targets, path[0], predict=False)
+    pred = track_sequence(trk, targets, path[0], predict=True)
+    for r in (plain, pred):
+        assert r.tracked.all() and r.position_error_m.max() <= 1e-6 and r.rotation_error_rad.max() <= 1e-6
+    assert pred.iterations.sum() < 0.8 * plain.iterations.sum()
+    # only the task-moving part is extrapolated: the self-motion does not build up from sample to sample
+    assert np.abs(np.diff(pred.q, axis=0)).max() <= 1.5 * np.abs(np.diff(plain.q, axis=0)).max()
+    with pytest.raises(InputError):
+        track_sequence(trk, targets, np.full(9, np.nan))
+    with pytest.raises(InputError):
+        track_sequence(trk, [np.eye(4)], path[0])
+    with pytest.raises(InputError):
+        track_sequence(trk, [], path[0])

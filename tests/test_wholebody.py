@@ -11,7 +11,7 @@ import pytest
 import tfs_kin as tk
 from tfs_kin.errors import InputError
 from tfs_kin.params import LIMITS
-from tfs_kin.wholebody import TargetPredictor, WholeBodyTracker
+from tfs_kin.wholebody import BeamTask, TargetPredictor, WholeBodyTracker
 
 DT = 0.001
 
@@ -130,13 +130,14 @@ def test_predictor_fed_by_60hz_camera_and_50hz_laser_keeps_lag_small(tfs):
             w, wv = laser.predict(tk_)
             v = trk.step(q, p, w, pv, wv)
         q = pin.integrate(tfs.model, q, v * DT)
-        # true error against the real joint position at this tick
-        pin.framesForwardKinematics(tfs.model, tfs.data, q)
-        det = tfs.data.oMf[tfs.frame_id("xray_detector")]
-        rel = det.rotation.T @ (joints[k] - det.translation)
-        errs.append((rel[0], rel[2]))
+        if k + 1 < len(t):
+            # true error after the tick, against the real joint position at that time
+            pin.framesForwardKinematics(tfs.model, tfs.data, q)
+            det = tfs.data.oMf[tfs.frame_id("xray_detector")]
+            rel = det.rotation.T @ (joints[k + 1] - det.translation)
+            errs.append((rel[0], rel[2]))
     steady = np.linalg.norm(np.array(errs[-500:]), axis=1)
-    assert steady.max() <= 0.5e-3 + 1.5 * DT  # one tick of motion at 1.5 m/s from comparing after the step
+    assert steady.max() <= 0.5e-3
 
 
 def test_turning_platform_uses_steering_limiter(tfs):
@@ -202,6 +203,10 @@ def test_nan_and_malformed_inputs_raise(tfs):
         WholeBodyTracker(tfs, solver="simplex")
     with pytest.raises(InputError, match="dt"):
         WholeBodyTracker(tfs, dt=-1.0)
+    with pytest.raises(InputError, match="gain"):
+        BeamTask(gain=-1.0)
+    with pytest.raises(InputError, match="steering"):
+        WholeBodyTracker(tfs, steering="maybe")
 
 
 def test_conflicting_limits_raise(tfs):
@@ -275,3 +280,38 @@ def test_predictor_constant_velocity_and_dropout():
     yaw.update(0.0, [math.pi - 0.01])
     yaw.update(0.1, [-math.pi + 0.01])  # crossed the +-pi seam
     assert yaw.predict(0.1)[1][0] == pytest.approx(0.2)
+
+
+def test_four_miwd_variant_and_drive_channel_limit():
+    """The 4-MIWD platform works; a drive channel model bounds the platform acceleration by C u_sat - b v."""
+    from types import SimpleNamespace
+
+    tfs4 = tk.load_tfs("4miwd")
+    channel = SimpleNamespace(mass_kg=792.0, force_per_volt_n=792.0 * 0.05, damping_n_s_per_m=792.0 * 0.2,
+                              saturation_v=(-10.0, 10.0))  # C u_sat = 0.5 m/s^2, b = 0.2 1/s
+    trk = WholeBodyTracker(tfs4, dt=DT, drive_channel=channel)
+    assert len(trk.platform_limits.wheel_xy) == 4
+    q, torso, beam = station_state(trk, tfs4)
+    n = 600
+    torsos = np.tile(torso, (n, 1))
+    torsos[:, 0] += 0.5  # the subject stands 0.5 m further ahead: the platform must catch up
+    qs, vs, _ = rollout(trk, tfs4, q, np.tile(beam + [0.5, 0, 0], (n, 1)), torsos)
+    acc = np.diff(vs[:, 0]) / DT
+    speed = vs[:-1, 0]
+    assert np.all(acc <= 0.5 - 0.2 * speed + 1e-6)  # accelerating: a <= C u_sat - b v
+    assert acc.max() > 0.3  # and the bound is what limits it
+    assert np.max(np.abs(qs[:, tfs4.q_index("rx")] - qs[:, tfs4.q_index("lx")])) <= 1e-9
+    with pytest.raises(InputError, match="drive_channel"):
+        WholeBodyTracker(tfs4, drive_channel=object())
+
+
+def test_far_target_does_not_drag_the_platform_off_the_torso(tfs):
+    """A glitched target 10 m ahead: the beam's correction is bounded, so the platform stays near station."""
+    trk = WholeBodyTracker(tfs, dt=DT)
+    q, torso, beam = station_state(trk, tfs)
+    n = 2000
+    qs, _, _ = rollout(trk, tfs, q, np.tile(beam + [10.0, 0.0, 0.0], (n, 1)), np.tile(torso, (n, 1)))
+    assert abs(trk.status.platform_error[0]) < 0.2
+    assert trk.report()["unreachable"] == n
+    ix = tfs.q_index("rx")
+    assert qs[:, ix].max() <= tfs.model.upperPositionLimit[ix] - LIMITS.soft_limit_margin_m + 1e-12

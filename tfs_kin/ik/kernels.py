@@ -3,8 +3,9 @@
 Why hand-written and compiled: one IK iteration has a budget of 25 us, and on small (5..6 x 7..9) matrices
 every NumPy call costs ~1 us of Python overhead, so the same arithmetic written with NumPy calls takes ~50 us.
 The small functions below are plain NumPy/Python code; when :mod:`numba` is installed they are compiled
-(cached on disk), otherwise they run as they are (same results, slower). The small SVD is a compiled
-one-sided Jacobi loop (:func:`jacobi_svd`): compiling NumPy's LAPACK SVD binding instead takes ~10 s more.
+(cached on disk), otherwise (or with the environment variable ``TFS_KIN_NO_JIT=1``) they run as they are
+(same results, slower). The small SVD is a compiled one-sided Jacobi loop (:func:`jacobi_svd`): compiling
+NumPy's LAPACK SVD binding inside numba instead takes ~10 s more.
 Pinocchio still does all kinematics (forward kinematics, frame Jacobians); these functions only do the linear
 algebra of eqs 115-134 on its outputs.
 """
@@ -12,10 +13,13 @@ algebra of eqs 115-134 on its outputs.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
 try:  # pragma: no cover - depends on the environment
+    if os.environ.get("TFS_KIN_NO_JIT"):
+        raise ImportError("TFS_KIN_NO_JIT is set")
     import numba
 
     def _jit(fn):
@@ -38,9 +42,9 @@ __all__ = [
     "outside_box",
     "pose_error6",
     "pose_error_into",
+    "project_rows",
     "saturate",
     "step_into",
-    "step_kernel",
     "svd_step",
     "task_rows",
 ]
@@ -115,11 +119,18 @@ def pose_error_into(Rc, tc, Rt, pt, axis, rho, e):
     return pos, ang, pos * pos + rho * rho * ang * ang
 
 
-@_jit
 def pose_error6(Rc, tc, Rt, pt, axis, rho):
     """(e, |e_p|, theta, merit): :func:`pose_error_into` returning a new error array."""
     e = np.empty(6)
-    pos, ang, merit = pose_error_into(Rc, tc, Rt, pt, axis, rho, e)
+    pos, ang, merit = pose_error_into(
+        np.asfortranarray(Rc, dtype=float),
+        np.asarray(tc, dtype=float),
+        np.asfortranarray(Rt, dtype=float),
+        np.asarray(pt, dtype=float),
+        axis,
+        rho,
+        e,
+    )
     return e, pos, ang, merit
 
 
@@ -271,43 +282,52 @@ def svd_step(J, dz, b, use_b, cond_max, damping_max, damping_sigma):
 
 
 @_jit
-def step_into(J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_max, damping_sigma, Jt, dz, dq, dq_ns):
-    """Task rows + truncated-SVD step + box test in one call, into buffers Jt (6, n), dz (6,), dq, dq_ns (n,).
+def step_into(J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_max, damping_sigma, Jt, dz, dq, dq_ns, Vr):
+    """Task rows + truncated-SVD step + box test in one call, into buffers Jt (6, n), dz (6,), dq, dq_ns (n,)
+    and Vr (6, n) (the right singular vectors, rows, sigma descending).
 
-    Returns (m, dropped, sigma_ratio, outside): m task rows (6, or 5 with a free axis) are valid in Jt / dz.
+    Returns (m, dropped, sigma_ratio, outside): m task rows (6, or 5 with a free axis) are valid in Jt / dz /
+    Vr, the first m - dropped rows of Vr span the task-moving joint directions.
     """
     J, z = task_rows(J6, e6, Rc, axis, scale)
     m = J.shape[0]
     Jt[:m] = J
     dz[:m] = z
-    a, c, dropped, ratio = svd_step(J, z, b, use_b, cond_max, damping_max, damping_sigma)
+    U, S, Vt = jacobi_svd(J)
+    Vr[:m] = Vt
+    a, c, dropped, ratio = gains_step(U, S, Vt, z, b, use_b, cond_max, damping_max, damping_sigma)
     dq[:] = a
     dq_ns[:] = c
     return m, dropped, ratio, outside_box(dq, dq_ns, lo, hi)
 
 
 @_jit
-def step_kernel(J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_max, damping_sigma):
-    """Task rows + truncated-SVD step + box test in one call: (J, dz, dq, dq_ns, dropped, ratio, outside)."""
-    J, dz = task_rows(J6, e6, Rc, axis, scale)
-    dq, dq_ns, dropped, ratio = svd_step(J, dz, b, use_b, cond_max, damping_max, damping_sigma)
-    return J, dz, dq, dq_ns, dropped, ratio, outside_box(dq, dq_ns, lo, hi)
+def project_rows(Vr, r, d):
+    """sum_i (v_i . d) v_i over the first r rows of Vr (orthonormal rows): the task-moving part of d."""
+    n = d.shape[0]
+    out = np.zeros(n)
+    for i in range(r):
+        p = 0.0
+        for j in range(n):
+            p += Vr[i, j] * d[j]
+        for j in range(n):
+            out[j] += p * Vr[i, j]
+    return out
 
 
 def limited_step(J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_max, damping_sigma):
-    """One joint step of eq 115 inside the box lo <= dq <= hi (saturation in the null space).
-
-    The twist is scaled by ``scale`` (the r_max sub-step, eqs 126-128) and mapped by the truncated SVD
-    inverse. Joints whose step leaves the box are fixed at the bound and the others re-solved for the rest of
-    the task (Flacco et al. 2012; the rare path, in NumPy). Returns (dq, dq_ns, dropped, sigma_ratio); both
-    dq + dq_ns and dq are inside the box.
-    """
-    J, dz, dq, dq_ns, dropped, ratio, outside = step_kernel(
-        J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_max, damping_sigma
+    """One joint step of eq 115 inside the box lo <= dq <= hi: :func:`step_into` then, if the step leaves the
+    box, :func:`saturate`. Returns (dq, dq_ns, dropped, sigma_ratio); dq and dq + dq_ns are inside the box.
+    (Convenience form; the tracker calls the two kernels with its own buffers.)"""
+    n = J6.shape[1]
+    Jt, dz, dq, dq_ns, Vr = np.empty((6, n)), np.empty(6), np.empty(n), np.empty(n), np.empty((6, n))
+    Rc = np.asfortranarray(Rc, dtype=float)
+    m, dropped, ratio, outside = step_into(
+        J6, e6, Rc, axis, scale, b, use_b, lo, hi, cond_max, damping_max, damping_sigma, Jt, dz, dq, dq_ns, Vr
     )
-    if not outside:
-        return dq, dq_ns, dropped, ratio
-    return saturate(J, dz, dq, dq_ns, b, use_b, lo, hi, cond_max, damping_max, damping_sigma)
+    if outside:
+        return saturate(Jt[:m], dz[:m], dq, dq_ns, b, use_b, lo, hi, cond_max, damping_max, damping_sigma)
+    return dq, dq_ns, dropped, ratio
 
 
 @_jit

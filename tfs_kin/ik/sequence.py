@@ -103,8 +103,10 @@ def track_sequence(
     step) turns on the speed budget |q_k - q_{k-1}| <= v_max dt_k; ``None`` tracks the path geometrically
     (the speed question is then answered by time scaling). ``obstacles``: None or a list of N capsule lists
     (model frame) for the clearance objective. ``explain`` adds the reason of every untracked sample.
-    ``predict`` (path mode only) starts each solve from the linear extrapolation 2 q_k - q_(k-1) of the last
-    two tracked samples, which usually saves one iteration per sample.
+    ``predict`` (path mode only) starts each solve from q_k + P (q_k - q_(k-1)), the linear extrapolation of
+    the last two tracked samples restricted to the task-moving joint directions (P = V_r V_r^T from the SVD of
+    the previous solve's last iteration), which usually saves one iteration per sample without carrying
+    self-motion from sample to sample.
     """
     import time
 
@@ -126,28 +128,45 @@ def track_sequence(
     tracked = np.zeros(n, dtype=bool)
     reasons: list = [None] * n
     q = np.asarray(q0, dtype=float)
+    if q.shape != (nv,) or not np.all(np.isfinite(q)):
+        raise InputError(f"q0: expected {nv} finite joint values, got shape {np.shape(q0)}")
+    lower, upper = tracker.lower, tracker.upper
+    q = np.minimum(np.maximum(q, lower), upper)
+    for k, T in enumerate(targets):
+        if not isinstance(T, pin.SE3):
+            raise InputError(f"targets[{k}]: expected a pinocchio.SE3, got {type(T).__name__}")
     q_prev = None
     vmax = tracker.velocity_limits
     for k, target in enumerate(targets):
         dq_max = None if dt is None else vmax * dts[k]
         obs = None if obstacles is None else obstacles[k]
-        start = q
-        if predict and dt is None and q_prev is not None and tracked[k - 1]:
-            # first-order prediction of the joint path: the next sample starts from q + (q - q_prev)
-            start = np.minimum(np.maximum(2.0 * q - q_prev, tracker.lower), tracker.upper)
-        res = tracker.solve(start, target, dq_max=dq_max, obstacles=obs)
-        q_prev = q
-        Q[k] = res.q
-        pe[k] = res.position_error_m
-        re[k] = res.rotation_error_rad
-        its[k] = res.iterations
-        tracked[k] = pe[k] <= tol_m and re[k] <= tol_rad
+        if dt is None:
+            start = q
+            if predict and q_prev is not None and tracked[k - 1]:
+                # first-order prediction of the joint path from its task-moving part only (extrapolating the
+                # self-motion too would give the null space momentum)
+                start = np.minimum(np.maximum(q + tracker.task_part(q - q_prev), lower), upper)
+            qk, p_err, r_err, it, _, _, dropped, ratio = tracker._core(
+                start, target.rotation, target.translation, lower, upper, obs, False
+            )
+            res = None
+        else:
+            res = tracker.solve(q, target, dq_max=dq_max, obstacles=obs)
+            qk, p_err, r_err, it = res.q, res.position_error_m, res.rotation_error_rad, res.iterations
+        Q[k] = qk
+        pe[k] = p_err
+        re[k] = r_err
+        its[k] = it
+        tracked[k] = p_err <= tol_m and r_err <= tol_rad
         if not tracked[k] and explain:
+            if res is None:
+                res = IkResult(qk, p_err, r_err, it, "stalled", dropped=dropped, sigma_ratio=ratio)
             reasons[k] = diagnose(
                 tracker, q, target, res, reach=reach, dq_max=dq_max, obstacles=obs, tol_m=tol_m, tol_rad=tol_rad
             )
-            tracker.placement(res.q)
-        q = res.q
+            tracker.placement(qk)
+        q_prev = q
+        q = qk
         if progress is not None:
             progress(k + 1, n)
     return TrackResult(Q, pe, re, tracked, reasons, its, wall_s=time.perf_counter() - t0)

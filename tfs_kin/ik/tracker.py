@@ -36,7 +36,7 @@ import pinocchio as pin
 
 from ..errors import InputError, ModelError
 from ..params import PA10_PARAMS
-from .kernels import pose_error6, pose_error_into, saturate, step_into
+from .kernels import pose_error6, pose_error_into, project_rows, saturate, step_into
 
 __all__ = ["Capsule", "IkResult", "IkSettings", "PoseTracker", "pose_error"]
 
@@ -217,7 +217,16 @@ class PoseTracker:
         self._axis = -1 if self.free_axis is None else self.free_axis
         self._zero = np.zeros(self.nv)
         n = self.nv
-        self._buffers = (np.empty(6), np.empty(6), np.empty((6, n)), np.empty(6), np.empty(n), np.empty(n))
+        self._buffers = (
+            np.empty(6),
+            np.empty(6),
+            np.empty((6, n)),
+            np.empty(6),
+            np.empty(n),
+            np.empty(n),
+            np.empty((6, n)),
+        )
+        self._row_rank = 0
         self._prismatic = np.zeros(self.nv, dtype=bool)
         for j in range(1, self.model.njoints):
             jm = self.model.joints[j]
@@ -241,6 +250,15 @@ class PoseTracker:
         """World placement of the tool frame at ``q`` (forward kinematics)."""
         pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
         return pin.SE3(pin.updateFramePlacement(self.model, self.data, self.frame_id))
+
+    def task_part(self, dq) -> np.ndarray:
+        """The part of a joint increment ``dq`` that moves the task at the last solve's final iterate:
+        V_r V_r^T dq, V_r the kept right singular vectors of its task Jacobian (self-motion removed). Zero
+        before any iteration has run."""
+        r = self._row_rank
+        if r == 0:
+            return np.zeros(self.nv)
+        return project_rows(self._buffers[6], r, np.asarray(dq, dtype=float))
 
     def errors(self, q, target: pin.SE3) -> tuple[float, float]:
         """(position error m, rotation error rad) of the tool at ``q`` with respect to ``target``."""
@@ -321,7 +339,6 @@ class PoseTracker:
         failed). ``q0`` outside the limits is first clipped into them. ``record=True`` keeps the merit of every
         accepted step. Never raises on an unreachable target: it returns the closest configuration found.
         """
-        s = self.settings
         q = np.array(q0, dtype=float).reshape(-1)
         if q.shape != (self.nv,):
             raise InputError(f"q0: expected {self.nv} joint values, got shape {np.shape(q0)}")
@@ -345,7 +362,33 @@ class PoseTracker:
             hi_all = np.minimum(upper, start + budget)
         else:
             lo_all, hi_all = lower, upper
-        e, e_new, Jt, dz, dq, dq_ns = self._buffers  # scratch (a tracker is not for concurrent use)
+        q, pos, ang, it, status, history, dropped, ratio = self._core(q, Rt, pt, lo_all, hi_all, obstacles, record)
+        at_pos = at_speed = None
+        if status != "converged":
+            tol = 1e-9
+            at_pos = (q <= lower + tol) | (q >= upper - tol)
+            at_speed = None if budget is None else np.abs(q - start) >= budget - tol
+        return IkResult(
+            q=q,
+            position_error_m=pos,
+            rotation_error_rad=ang,
+            iterations=it,
+            status=status,
+            merit_history=history or [],
+            at_position_limit=at_pos,
+            at_speed_limit=at_speed,
+            dropped=dropped,
+            sigma_ratio=ratio,
+        )
+
+    def _core(self, q, Rt, pt, lo_all, hi_all, obstacles, record: bool):
+        """The iteration of :meth:`solve` on a checked start ``q`` inside [lo_all, hi_all] (no input checks).
+
+        Returns (q, position error, rotation error, iterations, status, merit history or None, dropped,
+        sigma ratio).
+        """
+        s = self.settings
+        e, e_new, Jt, dz, dq, dq_ns, Vr = self._buffers  # scratch (a tracker is not for concurrent use)
         pos, ang, merit, Rc = self._fk_error(q, Rt, pt, e)
         if not math.isfinite(merit):  # NaN / inf anywhere in q0 or the target propagates here
             what = "q0" if not np.all(np.isfinite(q)) else "target"
@@ -377,8 +420,25 @@ class PoseTracker:
             lo = lo_all - q
             hi = hi_all - q
             m, dropped, ratio, outside = step_into(
-                J, e, Rc, axis, scale, b, use_b, lo, hi, s.cond_max, s.damping_max, s.damping_sigma, Jt, dz, dq, dq_ns
+                J,
+                e,
+                Rc,
+                axis,
+                scale,
+                b,
+                use_b,
+                lo,
+                hi,
+                s.cond_max,
+                s.damping_max,
+                s.damping_sigma,
+                Jt,
+                dz,
+                dq,
+                dq_ns,
+                Vr,
             )
+            self._row_rank = m - dropped
             step, null = dq, dq_ns
             if outside:
                 step, null, dropped, ratio = saturate(
@@ -409,20 +469,4 @@ class PoseTracker:
             if gain <= s.stall_ratio * merit and not (pos <= tol_m and ang <= tol_rad):
                 status = "stalled"
                 break
-        at_pos = at_speed = None
-        if status != "converged":
-            tol = 1e-9
-            at_pos = (q <= lower + tol) | (q >= upper - tol)
-            at_speed = None if budget is None else np.abs(q - start) >= budget - tol
-        return IkResult(
-            q=q,
-            position_error_m=pos,
-            rotation_error_rad=ang,
-            iterations=it,
-            status=status,
-            merit_history=history or [],
-            at_position_limit=at_pos,
-            at_speed_limit=at_speed,
-            dropped=dropped,
-            sigma_ratio=ratio,
-        )
+        return q, pos, ang, it, status, history, dropped, ratio

@@ -5,16 +5,18 @@ The plant is discretised exactly (zero-order hold, step ``h``) channel by channe
 the forces boxed by the amplifier saturation ``|F| <= C u_max``. Each program minimises the largest error
 ``t`` over the horizon (min-max written as an LP: ``-t <= e_k <= t``):
 
-* **joint, image x** -- the platform (world x and y, total mass, identified damping, one force box per world
-  axis) and the detector-side horizontal axis along the torso heading ``h_k`` (its reaction to the platform's
+* **joint, image x** -- the platform (world x and y, total mass, the channel's damping, one force box per
+  world axis) and the detector-side horizontal axis along the course ``h_k`` (its reaction to the platform's
   acceleration included, travel limited to the soft limits); error ``e_k = (j_k - p_k) . h_k - x_bc - a_k``,
-  with the subject kept between the wings (lateral chest offset within ``lateral_m``);
+  with the subject kept between the wings (lateral chest offset within ``LATERAL_M``);
 * **joint, image z** -- the vertical axis (gravity compensated, eq 32 saturation) under the joint height;
 * **subject** -- the chest standoff error along the laser line (platform only), lateral offset constrained.
 
-Relaxations, so the figures are lower bounds of what the simulated loop can achieve (up to the ZOH step): one
-force box per world axis instead of the per-wheel budget, the platform's yaw taken equal to the torso heading
-(its own error is reported separately), centripetal terms of the axes neglected, no sensor noise or latency.
+Simplifications: one force box per world axis instead of the per-wheel budget (a relaxation), the platform's
+yaw equal to the subject's *course* (the torso heading low-passed at ``COURSE_CUTOFF_HZ``; the heading error
+is reported separately), centripetal terms of the axes neglected, no sensor noise or latency, the run's
+initial state. The figures are therefore the best achievable *for a platform that faces along the course*;
+a controller that lets the heading deviate more can, in principle, do better on the standoff metric.
 When the achieved error is close to the bound the hardware is the limit; far above it, the controller is.
 """
 
@@ -31,6 +33,22 @@ from ..errors import InfeasibleError
 #: half-width the chest may move sideways between the wings (m): assumption, wing gap 1.0 m minus a 0.5 m
 #: wide torso
 LATERAL_M = 0.25
+
+
+#: the platform follows the subject's course, not the gait-frequency sway of the torso: the bound's platform
+#: heading is the torso heading low-passed (zero phase) below this frequency
+COURSE_CUTOFF_HZ = 0.5
+
+
+def course_heading(t, heading):
+    """Zero-phase low-pass (2nd-order Butterworth, ``scipy.signal.filtfilt``) of an unwrapped heading (rad)."""
+    from scipy.signal import butter, filtfilt
+
+    fs = 1.0 / float(t[1] - t[0])
+    b, a = butter(2, COURSE_CUTOFF_HZ / (0.5 * fs))
+    if heading.size <= 3 * max(len(a), len(b)):
+        return heading.copy()
+    return filtfilt(b, a, heading)
 
 
 def _zoh(m: float, b: float, h: float):
@@ -135,7 +153,7 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
     h = stride * dt
     j = mot.joint[idx]
     ch = mot.chest[idx]
-    yaw = mot.torso[idx, 2]
+    yaw = course_heading(mot.t, mot.torso[:, 2])[idx]
     hx, hy = np.cos(yaw), np.sin(yaw)
     nx, ny = -hy, hx
     N = idx.size - 1
@@ -147,10 +165,12 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
     lx = plant.channels["lx"]
     Aa, Ba = _zoh(m_a, lx.damping_n_s_per_m, h)
     Fa = lx.force_per_volt_n * max(abs(v) for v in lx.saturation_v)
-    # initial state: on station, moving with the subject (as the simulation starts)
-    st0 = geo.station(mot.torso[0], mot.joint[0])
-    st1 = geo.station(mot.torso[idx[1]], mot.joint[idx[1]])
-    v0 = (st1 - st0) / h
+    # initial state: on station, moving with the subject, as the simulation starts (same 0.2 s window)
+    tor = mot.torso.copy()
+    tor[:, 2] = course_heading(mot.t, mot.torso[:, 2])
+    st0 = geo.station(tor[0], mot.joint[0])
+    h0 = min(int(round(0.2 / dt)), mot.t.size - 1)
+    v0 = (geo.station(tor[h0], mot.joint[h0]) - st0) / (h0 * dt)
     cx0, cy0 = geo.chest_xy
 
     def platform(lp):

@@ -114,6 +114,7 @@ class SteeringLimiter:
         self.flip_hysteresis = finite_scalar(flip_hysteresis, "flip_hysteresis", nonnegative=True)
         if self.flip_hysteresis >= _HALF_PI:
             raise InputError("flip_hysteresis must be < pi/2")
+        self._sin_h = math.sin(self.flip_hysteresis)
         if int(search_iterations) < 1:
             raise InputError("search_iterations must be >= 1")
         self.search_iterations = int(search_iterations)
@@ -319,19 +320,28 @@ class SteeringLimiter:
             g_drive = -1.0
         else:
             k = 0.5 * (k_lo + k_hi) if k_hi > -_INF and k_lo < _INF else 0.0
+            if peak > 0.0 and k * peak > vmax:
+                k = vmax / peak  # the drive speed is never exceeded, only the acceleration in a conflict
             if k < 0.0:
                 k = 0.0
             g_drive = (k_lo - k_hi) * peak / (2.0 * acc) if peak > 0.0 else 1.0
             g_drive = min(max(g_drive, 1e-12), 1e12)
         if k * peak <= self.zero_speed and k_lo <= 0.0:
             k = 0.0  # a twist this small is the standstill (every heading free, all speeds exactly 0)
-        if k != 1.0:
+        if k == 0.0:
+            nb = self._free_steps(range(len(nb)))
+            g_rate = max(abs(d) for d in nb) * k_rate - 1.0
+            g_soft = max(abs(d - w_old[i] * dt) for i, d in enumerate(nb)) * k_acc - 1.0
+            g_env = -_INF
+            ns = [0.0] * len(nb)
+        elif k != 1.0:
             ns = [k * v for v in ns]
         return g_rate, g_soft, g_env, g_drive, k, nb, ns
 
     def _resolve_conflict(self, base, ev):
-        """Continuing breaks the steer rate or no drive scale fits every wheel: a genuine conflict between the
-        limits (the drive speeds cannot follow the steering, or the steering must stop faster than it can).
+        """Continuing breaks the steer rate or the steer acceleration, or no drive scale fits every wheel: a
+        genuine conflict between the limits (the drive speeds cannot follow the steering, or the steering must
+        stop faster than it can).
         Slowing the steering (lambda < 1 on the previous step) trades steer-acceleration excess for drive-
         acceleration excess; golden-section search on lambda in [0, 1] for the least of the larger one (lambda = 0
         is the hold, whose only excess is stopping the steer rates)."""
@@ -366,12 +376,34 @@ class SteeringLimiter:
                 best = cand
         return best[1], best[2]
 
+    def _free_steps(self, wheels):
+        """Heading steps (rad) of free (stopped) wheels: the limited profile towards the goal heading (either
+        branch), or braking the steer rate when there is no goal; 0 for the other wheels."""
+        dt, wmax, amax = self.dt, self.max_steer_rate, self.max_steer_accel
+        out = [0.0] * self.n
+        for i in wheels:
+            g = self._goal[i]
+            e = None
+            if g is not None:
+                e = math.fmod(g - self._b[i], _PI)
+                if e > _HALF_PI:
+                    e -= _PI
+                elif e < -_HALF_PI:
+                    e += _PI
+            out[i] = _profile(e, self._w[i], dt, wmax, amax) * dt
+        return out
+
     def _hold(self):
         """The hold candidate: the current twist with the current commands unchanged (headings and speeds), so
         steer rate, drive speed and drive acceleration hold trivially; only stopping the steer rates can exceed
-        the steer acceleration. Same return layout as :meth:`_eval`."""
-        ga = max(abs(w) for w in self._w) * self.dt * self._k_acc - 1.0
-        return -1.0, ga, -_INF, -1.0, 1.0, [0.0] * self.n, list(self._s)
+        the steer acceleration. Wheels standing still keep steering (their headings are free).
+        Same return layout as :meth:`_eval`."""
+        s = self._s
+        top = max(abs(v) for v in s)
+        nb = self._free_steps([i for i, v in enumerate(s) if abs(v) <= self.zero_rel * top])
+        dt = self.dt
+        ga = max(abs(nb[i] - self._w[i] * dt) for i in range(self.n)) * self._k_acc - 1.0
+        return -1.0, ga, -_INF, -1.0, 1.0, nb, list(s)
 
     def _search(self, p, t, budget, p_eval=None):
         """Largest s in [0, 1] such that the direction p + s (t - p) keeps the steer rate and the drive limits and
@@ -523,12 +555,14 @@ class SteeringLimiter:
             that these commands realise exactly.
         """
         try:
-            vx, vy, wz = (float(v) for v in twist)
+            if len(twist) != 3 or (about is not None and len(about) != 2):
+                raise ValueError
+            vx, vy, wz = float(twist[0]), float(twist[1]), float(twist[2])
             if about is None:
                 cx = cy = 0.0
             else:
-                cx, cy = (float(v) for v in about)
-        except (TypeError, ValueError):
+                cx, cy = float(about[0]), float(about[1])
+        except (TypeError, ValueError, IndexError, KeyError):
             raise InputError(f"twist/about: expected (vx, vy, wz) and (cx, cy), got {twist!r}, {about!r}") from None
         if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(wz) and math.isfinite(cx)
                 and math.isfinite(cy)):
@@ -541,7 +575,9 @@ class SteeringLimiter:
         for x, y in self._xy:
             ux, uy = vx - wz * y, vy + wz * x
             ud.append((ux, uy))
-            peak = max(peak, math.hypot(ux, uy))
+            r = math.hypot(ux, uy)
+            if r > peak:
+                peak = r
         if peak > self.max_drive_speed:
             k = self.max_drive_speed / peak
             vx, vy, wz = vx * k, vy * k, wz * k
@@ -580,31 +616,48 @@ class SteeringLimiter:
 
     def _moving_step(self, target, ud):
         zero = self.zero_speed
-        # stop-to-re-steer: every moving wheel would have to turn its velocity by more than 90 degrees
-        h = self.flip_hysteresis
-        need = []
-        for i in range(self.n):
-            s = self._s[i]
-            ux, uy = ud[i]
-            if abs(s) <= zero or math.hypot(ux, uy) <= zero:
+        # stop-to-re-steer: every rolling wheel would have to turn its velocity by more than 90 degrees, i.e. the
+        # cosine between its velocity direction and the desired one is below cos(90 + h) = -sin(h) for all
+        sin_h = self._sin_h
+        best_cos = None
+        goals = []
+        peak = 0.0
+        b_cur, s_cur = self._b, self._s
+        for i, (ux, uy) in enumerate(ud):
+            r = math.hypot(ux, uy)
+            if r > peak:
+                peak = r
+            if r <= zero:
+                goals.append(None)
                 continue
-            b = self._b[i]
-            dirx, diry = (math.cos(b), math.sin(b)) if s > 0.0 else (-math.cos(b), -math.sin(b))
-            need.append(abs(math.atan2(dirx * uy - diry * ux, dirx * ux + diry * uy)))
-        if not need:
-            self._stopping = False if target != (0.0, 0.0, 0.0) else self._stopping
-        elif self._stopping:
-            if min(need) < _HALF_PI - h:
+            goals.append(math.atan2(uy, ux))
+            sv = s_cur[i]
+            if abs(sv) <= zero:
+                continue
+            b = b_cur[i]
+            c = (math.cos(b) * ux + math.sin(b) * uy) / r
+            if sv < 0.0:
+                c = -c
+            if best_cos is None or c > best_cos:
+                best_cos = c
+        if best_cos is None:
+            if target != (0.0, 0.0, 0.0):
                 self._stopping = False
-        elif min(need) > _HALF_PI + h:
+        elif self._stopping:
+            if best_cos > sin_h:
+                self._stopping = False
+        elif best_cos < -sin_h:
             self._stopping = True
-        t = (0.0, 0.0, 0.0) if self._stopping else target
-        self._target_peak = 0.0 if self._stopping else max(math.hypot(ux, uy) for ux, uy in ud)
-        self._goal = [None] * self.n if self._stopping else [
-            math.atan2(uy, ux) if math.hypot(ux, uy) > zero else None for ux, uy in ud
-        ]
+        if self._stopping:
+            t = (0.0, 0.0, 0.0)
+            self._target_peak = 0.0
+            self._goal = [None] * self.n
+        else:
+            t = target
+            self._target_peak = peak
+            self._goal = goals
         base, ev = self._continuation()
-        if ev[0] > 0.0 or ev[3] > 0.0:
+        if ev[0] > 0.0 or ev[3] > 0.0 or ev[1] > 0.0:
             base, ev = self._resolve_conflict(base, ev)
         budget = (max(ev[1], 0.0), max(ev[2], 0.0), max(ev[3], 0.0))
         # when no continuation keeps the steer acceleration (budget > 0) this is the least excess found, and the

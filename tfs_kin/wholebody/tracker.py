@@ -194,7 +194,6 @@ class WholeBodyTracker:
             r += t.n_rows
 
         # --- constraints and solver ---------------------------------------------------------------------
-        self._N = Alignment.N
         g_plat = self.platform_limits.rows()
         self._G = np.zeros((g_plat.shape[0], NZ))
         self._G[:, :3] = g_plat
@@ -216,11 +215,15 @@ class WholeBodyTracker:
 
         self._ctx = TickContext(self.dt)
         self._cols = lay.u_cols
+        self._select = np.zeros((lay.nv, NU))  # v -> u column selection
+        self._select[lay.u_cols, np.arange(NU)] = 1.0
+        self._Js = np.zeros((3, NU))
+        self._Jd = np.zeros((3, NU))
         self._axis_q = [int(i) for i in lay.axis_q]
         self._steer_q = [int(i) for i in lay.steer_q]
         self._steer_v = [int(i) for i in lay.steer_v]
         self._drive_v = [int(i) for i in lay.drive_v]
-        # cached Hessian (the task rows of this robot are constant; recomputed whenever they change)
+        # task rows: constant-row tasks write A once; H is rebuilt each tick when some task's rows vary
         self._fills = [(t.fill, self._A[sl], self._b[sl]) for t, sl in self._slices]
         var = [np.arange(sl.start, sl.stop) for t, sl in self._slices if not t.constant_rows]
         self._var_rows = np.concatenate(var) if var else np.zeros(0, dtype=int)
@@ -228,9 +231,8 @@ class WholeBodyTracker:
         self._Hbuf = np.zeros((NZ, NZ))
         self._H = None
         self._q_shape = (lay.nq,)
-        # general rows G t <= h: h = h0 + S (G p), S selecting the acceleration rows
+        # general rows G t <= h: constant h except the wheel-acceleration rows, h_acc = h0_acc + G_acc p
         n_w = len(self.platform_limits.wheel_xy)
-        self._G3 = np.ascontiguousarray(g_plat)
         self._h[:] = self.platform_limits.rhs(np.zeros(3), g_plat, self.dt)
         acc = slice(8 + 8 * n_w, 8 + 16 * n_w)
         self._G_acc = np.ascontiguousarray(g_plat[acc])
@@ -289,14 +291,6 @@ class WholeBodyTracker:
         return dict(self.counts)
 
     # ------------------------------------------------------------------------------------------------------
-    @staticmethod
-    def _triple(value, name: str) -> tuple[float, float, float]:
-        try:
-            a, b, c = value
-            return (float(a), float(b), float(c))
-        except (TypeError, ValueError):
-            raise InputError(f"WholeBodyTracker.step: {name} must be 3 numbers, got {value!r}") from None
-
     def _update_hessian(self) -> None:
         """H = (A N)^T (A N) + eps I (every tick when a task's rows depend on the state, else once)."""
         if self._H is None:
@@ -331,7 +325,7 @@ class WholeBodyTracker:
                 "WholeBodyTracker.step: joint_target, torso, joint_velocity and torso_velocity must be 3 numbers "
                 f"each, got {joint_target!r}, {torso!r}, {joint_velocity!r}, {torso_velocity!r}"
             ) from None
-        if not math.isfinite(sum(tgt) + sum(tor) + sum(tv) + sum(wv) + q.sum()):
+        if not math.isfinite(sum(tgt) + sum(tor) + sum(tv) + sum(wv) + float(q.dot(q))):
             named = zip(("joint_target", "torso", "joint_velocity", "torso_velocity"), (tgt, tor, tv, wv), strict=True)
             bad = [n for n, val in named if not all(map(math.isfinite, val))]
             raise InputError(f"WholeBodyTracker.step: NaN or infinite values in {', '.join(bad) or 'q'}")
@@ -352,8 +346,8 @@ class WholeBodyTracker:
         ctx.q_axes = qa
         ctx.p_source = data.oMf[self._fid_src].translation
         ctx.p_detector = data.oMf[self._fid_det].translation
-        ctx.J_source = J_src[:3, cols]
-        ctx.J_detector = J_det[:3, cols]
+        ctx.J_source = np.dot(J_src[:3], self._select, out=self._Js)  # columns of u, as a product (cheaper)
+        ctx.J_detector = np.dot(J_det[:3], self._select, out=self._Jd)
         ctx.target, ctx.torso, ctx.target_velocity, ctx.torso_velocity = tgt, tor, tv, wv
 
         # --- cost: sum ||A u - b||^2 with u = N z + u0 -------------------------------------------------
@@ -399,7 +393,7 @@ class WholeBodyTracker:
         # --- solve --------------------------------------------------------------------------------------
         z = None
         if not conflict:
-            # linear term g = -(A N)^T (b - A u0); G t <= h with h = h0 + [0; G_acc p]
+            # linear term g = (A (-N))^T (b - A u0); wheel-acceleration rows h_acc = h0_acc + G_acc p
             if dx != 0.0 or dz != 0.0:
                 u0 = np.array([0.0, 0.0, 0.0, 0.5 * dx, -0.5 * dx, 0.5 * dz, -0.5 * dz])
                 g = AN.T @ (b - self._A @ u0)

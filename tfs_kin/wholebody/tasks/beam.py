@@ -13,6 +13,10 @@ i.e. the frame aims at the predicted target ``p_t + v_t dt`` and removes the fra
 present offset each tick: r(t + dt) = (1 - alpha) r(t) for a target moving at constant velocity (no lag). The
 turning term matters: source and detector sit +-0.45 m along the beam from the target, so without it a
 turning platform would see the two frames' rows conflict (the alignment equalities forbid satisfying both).
+
+The correction ``k r_f`` is clipped to +-``max_correction_mps`` per component (the feed-forward is not): a far
+or glitched target then asks for a bounded velocity, so it cannot drag the platform away from the torso at
+full speed (the platform task's weight wins), and transients stay within what the axes can do.
 """
 
 from __future__ import annotations
@@ -21,21 +25,21 @@ import math
 
 import numpy as np
 
-from ...errors import InputError
+from ...validation import finite_scalar
 
 
 class BeamTask:
-    """Keep the beam on the joint target. ``weight`` (dimensionless, per frame), ``gain`` (1/s)."""
+    """Keep the beam on the joint target. ``weight`` (dimensionless, per frame), ``gain`` (1/s) and
+    ``max_correction_mps`` (m/s) are fixed at construction (make a new task to change them)."""
 
     #: True when the rows A do not depend on the state (the tracker writes them once)
     constant_rows = False
     n_rows = 4
 
-    def __init__(self, weight: float = 1.0, gain: float = 50.0):
-        if not (math.isfinite(weight) and weight > 0.0 and math.isfinite(gain) and gain > 0.0):
-            raise InputError(f"BeamTask: weight and gain must be finite and > 0, got {weight}, {gain}")
-        self.weight = float(weight)
-        self.gain = float(gain)
+    def __init__(self, weight: float = 1.0, gain: float = 50.0, max_correction_mps: float = 1.0):
+        self.weight = finite_scalar(weight, "BeamTask weight", positive=True)
+        self.gain = finite_scalar(gain, "BeamTask gain", positive=True)
+        self.max_correction_mps = finite_scalar(max_correction_mps, "BeamTask max_correction_mps", positive=True)
         self._sw = math.sqrt(self.weight)
         self._e = np.zeros((2, 3))
         self._e[1, 2] = self._sw
@@ -55,13 +59,14 @@ class BeamTask:
         # the image plane turns with the platform: d e1/dt = wz e2, so d r_x/dt gains wz e2^T (p_f - p_t)
         a_out[0, 2] += sw * (-s * (ps[0] - tx) + c * (ps[1] - ty))
         a_out[2, 2] += sw * (-s * (pd[0] - tx) + c * (pd[1] - ty))
-        alpha = min(self.gain * ctx.dt, 1.0) / ctx.dt
+        k = min(self.gain * ctx.dt, 1.0) / ctx.dt
+        m = self.max_correction_mps
         vtx, vty, vtz = ctx.target_velocity
         ff_x = c * vtx + s * vty
-        b_out[0] = sw * (ff_x - alpha * (c * (ps[0] - tx) + s * (ps[1] - ty)))
-        b_out[1] = sw * (vtz - alpha * (ps[2] - tz))
-        b_out[2] = sw * (ff_x - alpha * (c * (pd[0] - tx) + s * (pd[1] - ty)))
-        b_out[3] = sw * (vtz - alpha * (pd[2] - tz))
+        b_out[0] = sw * (ff_x - min(max(k * (c * (ps[0] - tx) + s * (ps[1] - ty)), -m), m))
+        b_out[1] = sw * (vtz - min(max(k * (ps[2] - tz), -m), m))
+        b_out[2] = sw * (ff_x - min(max(k * (c * (pd[0] - tx) + s * (pd[1] - ty)), -m), m))
+        b_out[3] = sw * (vtz - min(max(k * (pd[2] - tz), -m), m))
 
     @staticmethod
     def image_error(ctx) -> tuple[float, float]:

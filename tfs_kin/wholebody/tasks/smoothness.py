@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from ...errors import InputError
+from ...validation import finite_scalar
 from ..layout import NU
 
 
@@ -22,9 +22,7 @@ class SmoothnessTask:
     n_rows = NU
 
     def __init__(self, weight: float = 1e-3):
-        if not (math.isfinite(weight) and weight > 0.0):
-            raise InputError(f"SmoothnessTask: weight must be finite and > 0, got {weight}")
-        self.weight = float(weight)
+        self.weight = finite_scalar(weight, "SmoothnessTask weight", positive=True)
         self._sw = math.sqrt(self.weight)
         self._a = self._sw * np.eye(NU)
 

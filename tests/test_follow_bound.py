@@ -1,0 +1,51 @@
+"""Feasibility bound (LP): zero for a motion the plant can follow exactly, grows when the drives get weaker."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import tfs_kin as tk
+from tfs_kin.plant import PlanarPlant, plant_channels
+from tfs_kin.studies.follow_bound import feasibility_bound
+from tfs_kin.studies.follow_control import StationGeometry
+from tfs_kin.studies.follow_motion import SubjectMotion
+
+
+def _walk(speed, t_end=3.0, dt=1e-3, surge_at=None):
+    t = np.arange(0.0, t_end, dt)
+    v = np.full_like(t, speed)
+    if surge_at is not None:
+        v[t >= surge_at] += 0.6  # a sudden 0.6 m/s surge
+    x = np.concatenate([[0.0], np.cumsum(v[:-1]) * dt])
+    chest = np.stack([x, np.zeros_like(t), np.full_like(t, 1.3)], axis=1)
+    joint = np.stack([x - 0.05, np.full_like(t, 0.1), np.full_like(t, 0.5)], axis=1)
+    torso = np.stack([x, np.zeros_like(t), np.zeros_like(t)], axis=1)
+    return SubjectMotion(t, joint, torso, chest, "knee_left", "chest", t[::10], {"chest": chest[::10]})
+
+
+@pytest.fixture(scope="module")
+def setup():
+    robot = tk.load_tfs("2miwd")
+    return robot, StationGeometry(robot)
+
+
+def test_bound_is_zero_for_a_followable_walk(setup):
+    robot, geo = setup
+    plant = PlanarPlant(robot, params="identified")
+    b = feasibility_bound(_walk(0.4), plant, geo)  # 0.4 m/s: below the identified top speed (0.57 m/s)
+    assert b["subject_error_max_mm"] < 1.0 and b["joint_error_max_mm"] < 1.0 and b["lateral_excess_mm"] < 1e-6
+
+
+def test_bound_grows_when_the_drives_are_weaker(setup):
+    robot, geo = setup
+    mot = _walk(0.2, surge_at=1.0)
+    strong = PlanarPlant(robot, params="identified")
+    ch = plant_channels("identified")
+    ch["platform"] = dataclasses.replace(ch["platform"], force_per_volt_n=0.5 * ch["platform"].force_per_volt_n)
+    weak = PlanarPlant(robot, params=ch)
+    bs, bw = feasibility_bound(mot, strong, geo), feasibility_bound(mot, weak, geo)
+    assert bs["subject_error_max_mm"] > 1.0  # the surge is beyond what the platform can do instantly
+    assert bw["subject_error_max_mm"] > bs["subject_error_max_mm"]
+    # the axes absorb part of the platform's lag: the joint bound is below the subject bound
+    assert bs["joint_error_x_max_mm"] <= bs["subject_error_max_mm"] + 1e-6
