@@ -20,7 +20,7 @@ def finite_array(value, name: str, shape: tuple[int | None, ...] | None = None) 
     except (TypeError, ValueError) as exc:
         raise InputError(f"{name}: not a numeric array ({exc})") from None
     if shape is not None:
-        if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape)):
+        if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape, strict=True)):
             want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
             raise InputError(f"{name}: expected shape {want}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
