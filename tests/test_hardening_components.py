@@ -14,7 +14,9 @@ import numpy as np
 import pytest
 
 import tfs_kin as tk
+import tfs_kin.motion.sensors
 import tfs_kin.plant
+import tfs_kin.studies.linear
 from tfs_kin.errors import TfsKinError
 
 NAN = float("nan")
@@ -183,6 +185,25 @@ def test_supervisor_nan_axis_reading_faults_safe():
         assert out.drives_enabled is False and out.xray_on is False, field
 
 
+SAFETY_CASES = {
+    "step-inputs-not-safetyinputs": lambda: tk.safety.Supervisor().step(0.0, {"estop": True}),
+    "step-time-nan": lambda: tk.safety.Supervisor().step(NAN, tk.safety.SafetyInputs()),
+    "config-tolerance-negative": lambda: tk.safety.SupervisorConfig(misalign_tol_m=-0.005),
+    "config-tolerance-nan": lambda: tk.safety.SupervisorConfig(misalign_tol_m=NAN),
+    "config-watchdog-zero": lambda: tk.safety.SupervisorConfig(watchdog_missed_ticks=0),
+    "config-vertical-reversed": lambda: tk.safety.SupervisorConfig(vertical_soft_limits_m=(1.3, 0.1)),
+    "beam-distance-negative": lambda: tk.safety.BeamParams(source_detector_distance_m=-0.9),
+    "beam-radius-nan": lambda: tk.safety.BeamParams(field_radius_m=NAN),
+    "injector-not-injection": lambda: tk.safety.FaultInjector([42]),
+    "injector-bad-string": lambda: tk.safety.FaultInjector(["fire@1"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(SAFETY_CASES))
+def test_safety_rejects_bad_input(case):
+    assert_typed_error(SAFETY_CASES[case])
+
+
 @pytest.mark.parametrize("bad", [(NAN, 0.0), (0.0, INF)])
 def test_beam_model_nan_is_not_contained(bad):
     """A non-finite offset: typed error, or the safe answer 'not contained' (the supervisor trips)."""
@@ -191,6 +212,102 @@ def test_beam_model_nan_is_not_contained(bad):
     except TfsKinError:
         pass
     assert_typed_error(lambda: tk.safety.perimeter_hits(*bad))
+
+
+# ------------------------------------------------------------------------------------------- everything else public
+@functools.cache
+def _gait():
+    return tk.motion.synthetic("gait")
+
+
+def _misc_cases():
+    import tfs_kin.dynamics as D
+    import tfs_kin.motion.sensors as S
+    import tfs_kin.studies.linear as L
+    import tfs_kin.wheels as W
+
+    sol = W.IcrSolver.from_robot(tfs())
+    g = _gait()
+    return {
+        "laser-rate-zero": lambda: S.LaserScanner(rate_hz=0),
+        "laser-range-reversed": lambda: S.LaserScanner(range_m=(4.0, 0.06)),
+        "laser-method": lambda: S.LaserScanner(method="x"),
+        "camera-latency-negative": lambda: S.Camera(latency_s=-1),
+        "camera-occlusion-reversed": lambda: S.Camera(occlusion_s=(0.8, 0.2)),
+        "camera-view-zero": lambda: S.Camera(view_half_m=0),
+        "offset-predictor-negative": lambda: S.OffsetPredictor(accel_sigma=-1),
+        "torso-pose-no-torso-joints": lambda: S.torso_pose(g.replace(joints={"knee_left": g.joints["knee_left"]})),
+        "activity-frame-unknown-origin": lambda: tk.motion.to_activity_frame(g, origin_joint="tail"),
+        "activity-frame-rotation-nan": lambda: tk.motion.to_activity_frame(g, rotate_deg=NAN),
+        "relative-unknown-reference": lambda: tk.motion.relative_to_reference(g, "tail"),
+        "load-all-missing": lambda: tk.motion.load_all("no/such/file.bvh"),
+        "detect-format-garbage": lambda: tk.motion.detect_format("x.xyz", text="hello"),
+        "urdf-text-unknown": lambda: tk.robots.urdf_text("nope"),
+        "urdf-path-unknown": lambda: tk.robots.urdf_path("nope"),
+        "limits-for-margin-negative": lambda: tk.trajectories.limits_for(tfs(), ["rx"], soft_margin=-1.0),
+        "limits-for-margin-nan": lambda: tk.trajectories.limits_for(tfs(), ["rx"], soft_margin=NAN),
+        "limits-for-no-joints": lambda: tk.trajectories.limits_for(tfs(), []),
+        "time-scaling-degree": lambda: tk.trajectories.time_scaling(
+            np.linspace(0, 1, 8), np.zeros((8, 1)), [1.0], degree=0
+        ),
+        "time-scaling-two-samples": lambda: tk.trajectories.time_scaling([0, 1], np.zeros((2, 1)), [1.0]),
+        "icr-radius-negative": lambda: W.IcrSolver(tfs().miwd_positions(), wheel_radius_m=-0.1),
+        "icr-radius-nan": lambda: W.IcrSolver(tfs().miwd_positions(), wheel_radius_m=NAN),
+        "icr-hold-negative": lambda: W.IcrSolver(tfs().miwd_positions(), hold_speed=-1),
+        "icr-release-below-hold": lambda: W.IcrSolver(tfs().miwd_positions(), hold_speed=1e-3, release_speed=1e-4),
+        "optimize-hysteresis-negative": lambda: W.optimize_state(0.1, 1.0, 0.0, hysteresis=-1),
+        "optimize-hysteresis-nan": lambda: W.optimize_state(0.1, 1.0, 0.0, hysteresis=NAN),
+        "desaturate-empty": lambda: W.desaturate([], 1.0),
+        "limiter-iterations-zero": lambda: W.SteeringLimiter(sol, search_iterations=0),
+        "limiter-hysteresis-negative": lambda: W.SteeringLimiter(sol, flip_hysteresis=-1),
+        "limiter-about-nan": lambda: W.SteeringLimiter(sol).step((0.1, 0, 0), about=(NAN, 0)),
+        "odometry-not-a-solver": lambda: W.Odometry("solver"),
+        "with-values-nan": lambda: D.with_values(D.channel_parameters()["rx"], mass_kg=NAN),
+        "with-values-negative-mass": lambda: D.with_values(D.channel_parameters()["rx"], mass_kg=-5),
+        "carried-mass-unknown": lambda: D.carried_mass_kg("ry"),
+        "mechanical-model-unknown": lambda: D.mechanical_model(["ry"]),
+        "platform-model-unknown": lambda: D.platform_model("nope"),
+        "channel-parameters-horizontal": lambda: D.channel_parameters("identified", horizontal="magic"),
+        "solve-inverted-nan": lambda: tk.control.solve_inverted(
+            np.array([NAN, 0.0]), np.zeros((2, 2)), -np.ones(2), np.ones(2)
+        ),
+        "legacy-pi-unknown": lambda: tk.control.legacy_pi("ry"),
+        "loop-alignment-unknown": lambda: tk.control.ClosedLoop(
+            ["rx", "lx"], alignment=[tk.control.Alignment("rx", "ry")]
+        ),
+        "loop-simulate-shape": lambda: tk.control.ClosedLoop(["rx"]).simulate(
+            np.linspace(0, 1, 5), np.full((5, 1), NAN)
+        ),
+        "linear-unknown-experiment": lambda: L.simulate("gait", experiment="nope"),
+        "linear-dt-zero": lambda: L.simulate("gait", dt=0.0),
+        "linear-speed-nan": lambda: L.simulate("gait", speed_mps=NAN),
+        "linear-unknown-activity": lambda: L.motion_inputs("moonwalk"),
+        "injector-time-negative": lambda: tk.safety.FaultInjector([tk.safety.Injection(t_s=-1.0, fault="estop")]),
+        "injector-unknown-fault": lambda: tk.safety.FaultInjector([tk.safety.Injection(t_s=1.0, fault="fire")]),
+    }
+
+
+MISC_NAMES = sorted(
+    """laser-rate-zero laser-range-reversed laser-method camera-latency-negative camera-occlusion-reversed
+    camera-view-zero offset-predictor-negative torso-pose-no-torso-joints activity-frame-unknown-origin
+    activity-frame-rotation-nan relative-unknown-reference load-all-missing detect-format-garbage urdf-text-unknown
+    urdf-path-unknown limits-for-margin-negative limits-for-margin-nan limits-for-no-joints time-scaling-degree
+    time-scaling-two-samples icr-radius-negative icr-radius-nan icr-hold-negative icr-release-below-hold
+    optimize-hysteresis-negative optimize-hysteresis-nan desaturate-empty limiter-iterations-zero
+    limiter-hysteresis-negative limiter-about-nan odometry-not-a-solver with-values-nan with-values-negative-mass
+    carried-mass-unknown mechanical-model-unknown platform-model-unknown channel-parameters-horizontal
+    solve-inverted-nan legacy-pi-unknown loop-alignment-unknown loop-simulate-shape linear-unknown-experiment
+    linear-dt-zero linear-speed-nan linear-unknown-activity injector-time-negative injector-unknown-fault""".split()
+)
+
+
+def test_misc_case_list_is_complete():
+    assert sorted(_misc_cases()) == MISC_NAMES
+
+
+@pytest.mark.parametrize("case", MISC_NAMES)
+def test_misc_public_functions_reject_bad_input(case):
+    assert_typed_error(_misc_cases()[case])
 
 
 # ------------------------------------------------------------------------------------------- PA-10 tracker

@@ -25,6 +25,7 @@ the same arguments give bit-identical output. The tests compare its statistics w
 
 from __future__ import annotations
 
+import math
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
@@ -104,6 +105,14 @@ def _heading_frame(psi):
     return np.stack([c, s, z], axis=1), np.stack([-s, c, z], axis=1)
 
 
+#: smallest knee flexion of the IK (deg) and width of its smooth saturation (m of hip-ankle distance).
+#: Assumption: a standing or terminal-stance knee keeps ~5 deg of flexion (Winter's gait data show 3-8 deg)
+_KNEE_MIN_FLEX_DEG = 5.0
+_KNEE_SOFT_M = 0.002
+#: stride phase at which the swing foot starts moving forward (heel-off, rolling over the toes): assumption
+_PUSH_OFF_U = 0.45
+
+
 def _knee_ik(hip, ankle, forward, thigh, shank):
     """Knee positions (N, 3) for hips and ankles: two-link IK in the plane of hip, ankle and ``forward``.
 
@@ -111,9 +120,12 @@ def _knee_ik(hip, ankle, forward, thigh, shank):
     ankle is the reachable one. Returns (knee, ankle)."""
     d_vec = ankle - hip
     d = np.linalg.norm(d_vec, axis=1)
-    reach = (thigh + shank) * (1.0 - 1e-9)
+    # the leg never locks straight: the hip-ankle distance is saturated smoothly (softplus of width
+    # _KNEE_SOFT_M) below its length at _KNEE_MIN_FLEX_DEG of flexion. A hard clip at full reach made the knee
+    # leave the hip-ankle line with an unbounded rate (dh/dd ~ cot(flexion / 2)), i.e. jump in one frame
+    reach = math.sqrt(thigh * thigh + shank * shank + 2.0 * thigh * shank * math.cos(math.radians(_KNEE_MIN_FLEX_DEG)))
     short = abs(thigh - shank) + 1e-9
-    dc = np.clip(d, short, reach)
+    dc = np.clip(reach - _KNEE_SOFT_M * np.logaddexp(0.0, (reach - d) / _KNEE_SOFT_M), short, reach)
     e = d_vec / np.maximum(d, 1e-12)[:, None]
     ankle = hip + e * dc[:, None]
     x = (thigh * thigh - shank * shank + dc * dc) / (2.0 * dc)
@@ -262,7 +274,9 @@ def _walk(t, body, rng, opts):
         start = np.array([falls[k] for k in k_now])
         nxt = np.array([falls[k + 1] for k in k_now])
         swing_u = np.clip((u - 0.6) / 0.4, 0.0, 1.0)
-        w = _minjerk(swing_u)
+        # the foot's forward travel starts at heel-off in pre-swing (u = _PUSH_OFF_U, rolling over the toes)
+        # and ends at heel strike, so its peak speed stays near the 2.5-3.5 x walking speed of real swing
+        w = _minjerk((u - _PUSH_OFF_U) / (1.0 - _PUSH_OFF_U))
         pos = start + w[:, None] * (nxt - start)
         # ankle height: heel rise late in stance, swing clearance (scaled by amplitude)
         lift = opts["heel_rise_m"] * _minjerk((u - 0.35) / 0.25) * (u < 0.6)

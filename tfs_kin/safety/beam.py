@@ -31,6 +31,10 @@ class BeamParams:
     active_radius_m: float = 0.114
     perimeter_radius_m: float = 0.125
 
+    def __post_init__(self):
+        for name in ("source_detector_distance_m", "field_radius_m", "active_radius_m", "perimeter_radius_m"):
+            finite_scalar(getattr(self, name), f"BeamParams.{name}", positive=True)
+
     @property
     def half_angle_rad(self) -> float:
         """Collimator half-angle of the cone: atan(r_field / d_sid)."""

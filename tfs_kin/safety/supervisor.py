@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass, field
 from enum import Enum
 
-from ..errors import SafetyError
+from ..errors import InputError, SafetyError
 from ..params import GEOMETRY, LIMITS
 from ..validation import finite_scalar
 from .faults import MISALIGN_OFFSET_M, FaultInjector
@@ -101,6 +101,15 @@ class SupervisorConfig:
         GEOMETRY.vertical_max_m - LIMITS.soft_limit_margin_m,
     )
     beam_leak_stops_drives: bool = True
+
+    def __post_init__(self):
+        finite_scalar(self.misalign_tol_m, "misalign_tol_m", positive=True)
+        finite_scalar(self.horizontal_soft_limit_m, "horizontal_soft_limit_m", positive=True)
+        if not (isinstance(self.watchdog_missed_ticks, int) and self.watchdog_missed_ticks >= 1):
+            raise InputError(f"watchdog_missed_ticks: must be an int >= 1, got {self.watchdog_missed_ticks!r}")
+        lo, hi = (finite_scalar(v, "vertical_soft_limits_m") for v in self.vertical_soft_limits_m)
+        if not lo < hi:
+            raise InputError(f"vertical_soft_limits_m: need min < max, got {self.vertical_soft_limits_m}")
 
 
 _ESTOP_FAULTS = ("estop", "remote-estop")
@@ -198,6 +207,8 @@ class Supervisor:
     def step(self, t_s: float, inputs: SafetyInputs) -> SafetyOutputs:
         """Evaluate every interlock for the tick at time ``t_s`` and decide drives, brakes and x-ray."""
         t_s = finite_scalar(t_s, "t_s")
+        if not isinstance(inputs, SafetyInputs):
+            raise InputError(f"inputs: expected a SafetyInputs, got {type(inputs).__name__}")
         inp = self._apply_injections(inputs, t_s)
         trips = self._check(inp)
         self._missed = 0 if inp.heartbeat else self._missed + 1

@@ -86,6 +86,8 @@ def summarize(arm: StudyArm, evals: list[PitchEval], base, optimized: bool) -> d
             "orientation_error_max_deg": float(np.max(re[sel]) * DEG),
             "untracked_reasons": _counts([r for r, s in zip(reasons, sel, strict=True) if s]),
         }
+        if "fraction_tracked_realtime" in m:
+            phases[name]["fraction_tracked_realtime"] = float(np.mean(rt_tracked[sel]))
     m["phases"] = phases
     m["placement"] = {"x_m": base[0], "y_m": base[1], "z_m": base[2], "yaw_deg": base[3] * DEG, "optimized": optimized}
     its = np.concatenate([e.track.iterations for e in evals])
@@ -121,7 +123,12 @@ def _per_sample(evals: list[PitchEval]) -> list[dict]:
         }
         if e.realtime is not None:
             entry["realtime_untracked"] = [
-                {"index": int(i), "t_s": float(e.pitch.time[i]), "reason": e.realtime.reasons[i]}
+                {
+                    "index": int(i),
+                    "t_s": float(e.pitch.time[i]),
+                    "phase": PHASES[int(e.pitch.phase[i])],
+                    "reason": e.realtime.reasons[i],
+                }
                 for i in np.flatnonzero(~e.realtime.tracked)
             ]
         out.append(entry)
@@ -135,6 +142,7 @@ def _run_arm(rails: int, pitches, *, optimize: bool, realtime: bool, seed: int, 
     base = tuple(pitches[0].default_base)
     if optimize:
         log(f"rails={rails}: optimising the base placement ...")
+
         def tick(i: int, n: int) -> None:
             if i % 8 == 0:
                 log(f"rails={rails}: placement candidate {i} (budget ~{n})")

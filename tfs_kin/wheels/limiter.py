@@ -40,10 +40,14 @@ def _profile(e, w0: float, dt: float, wmax: float, amax: float, ff: float = 0.0)
     if e is None:
         return min(max(0.0, lo), hi)
     half = 0.5 * acc_dt
-    want = ff + math.copysign(-half + math.sqrt(half * half + 2.0 * amax * abs(e)), e)
+    # ``e`` is the error to the goal at the END of this tick, which already includes the goal's own motion
+    # ``ff dt``: the gap to close relative to the moving goal is ``e - ff dt`` (using ``e`` here would run the
+    # wheel one tick ahead of a turning goal, so it never lands on it)
+    rel = e - ff * dt
+    want = ff + math.copysign(-half + math.sqrt(half * half + 2.0 * amax * abs(rel)), rel)
     w1 = min(max(want, lo), hi)
     snap = e / dt
-    if lo <= snap <= hi and (w1 - snap) * e >= 0.0:
+    if lo <= snap <= hi and (w1 - snap) * rel >= 0.0:
         return snap
     return w1
 
@@ -69,6 +73,9 @@ class SteeringLimiter:
         flip_hysteresis: rad; the stop-to-re-steer decision and the coordinated flip choice switch only when the
             other option is better by this margin (default 10 degrees).
         angles: initial steer angles (rad), default all 0. The platform starts at rest.
+        max_platform_speed: m/s, speed of the platform origin (base_link) (default
+            ``params.LIMITS.platform_speed_mps``).
+        max_yaw_rate: rad/s (default ``params.LIMITS.platform_yaw_rate_rps``).
         search_iterations: maximum false-position iterations of the step search per tick.
 
     Attributes:
@@ -89,6 +96,8 @@ class SteeringLimiter:
         flip_hysteresis: float = 10.0 * DEG,
         angles=None,
         search_iterations: int = 8,
+        max_platform_speed: float | None = None,
+        max_yaw_rate: float | None = None,
     ):
         if not isinstance(solver, IcrSolver):
             raise InputError("SteeringLimiter: solver must be an IcrSolver")
@@ -110,6 +119,13 @@ class SteeringLimiter:
         self.max_drive_accel = finite_scalar(
             LIMITS.drive_accel_mps2 if max_drive_accel is None else max_drive_accel, "max_drive_accel",
             positive=True,
+        )
+        self.max_platform_speed = finite_scalar(
+            LIMITS.platform_speed_mps if max_platform_speed is None else max_platform_speed, "max_platform_speed",
+            positive=True,
+        )
+        self.max_yaw_rate = finite_scalar(
+            LIMITS.platform_yaw_rate_rps if max_yaw_rate is None else max_yaw_rate, "max_yaw_rate", positive=True
         )
         self.flip_hysteresis = finite_scalar(flip_hysteresis, "flip_hysteresis", nonnegative=True)
         if self.flip_hysteresis >= _HALF_PI:
@@ -164,6 +180,10 @@ class SteeringLimiter:
         self._stopping = False
         self._goal = [None] * self.n
         self._target_peak = None
+        # per-component magnitude caps of the realised twist (see step): vx, vy of the point `about`, wz, and
+        # the origin speed; plus that point
+        self._caps = (_INF, _INF, self.max_yaw_rate, self.max_platform_speed)
+        self._about = (0.0, 0.0)
         self._rest_goals = None
         self._last_s = 1.0
         self.fallback_ticks = 0
@@ -315,6 +335,25 @@ class SteeringLimiter:
             k_lo, k_hi, acc = k_lo_m, k_hi_m, accm
         tp = self._target_peak
         want = (tp / peak if peak > 0.0 else 1.0) if tp is not None else 1.0
+        # no component of the realised twist k (vx, vy, wz) may exceed its cap (the larger of the target's and
+        # the current twist's magnitude, and the platform limits): an upper bound on k, like the drive speed
+        bx, by, bw, bv = self._caps
+        cx, cy = self._about
+        k_cap = _INF
+        m = abs(vx - wz * cy)
+        if m * k_cap > bx:
+            k_cap = bx / m
+        m = abs(vy + wz * cx)
+        if m * k_cap > by:
+            k_cap = by / m
+        m = abs(wz)
+        if m * k_cap > bw:
+            k_cap = bw / m
+        m = math.hypot(vx, vy)
+        if m * k_cap > bv:
+            k_cap = bv / m
+        if k_cap < k_hi:
+            k_hi = k_cap
         if k_lo <= k_hi:
             k = want if k_lo <= want <= k_hi else (k_lo if k_lo > want else k_hi)
             g_drive = -1.0
@@ -322,6 +361,8 @@ class SteeringLimiter:
             k = 0.5 * (k_lo + k_hi) if k_hi > -_INF and k_lo < _INF else 0.0
             if peak > 0.0 and k * peak > vmax:
                 k = vmax / peak  # the drive speed is never exceeded, only the acceleration in a conflict
+            if k > k_cap:
+                k = k_cap  # ... nor a twist cap
             if k < 0.0:
                 k = 0.0
             g_drive = (k_lo - k_hi) * peak / (2.0 * acc) if peak > 0.0 else 1.0
@@ -567,6 +608,16 @@ class SteeringLimiter:
         if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(wz) and math.isfinite(cx)
                 and math.isfinite(cy)):
             raise InputError("twist/about: contains NaN or infinite values")
+        # platform limits on the request: one scale keeps its ICR (yaw rate; speed of the origin)
+        k = 1.0
+        if abs(wz) > self.max_yaw_rate:
+            k = self.max_yaw_rate / abs(wz)
+        vo = math.hypot(vx + wz * cy, vy - wz * cx)
+        if vo * k > self.max_platform_speed:
+            k = self.max_platform_speed / vo
+        if k < 1.0:
+            vx, vy, wz = vx * k, vy * k, wz * k
+        rx, ry, rw = vx, vy, wz  # request of the point `about`, within the platform limits
         vx += wz * cy
         vy -= wz * cx
         # desaturate the target: one scale for all wheels keeps the ICR
@@ -584,6 +635,18 @@ class SteeringLimiter:
             ud = [(a * k, b * k) for a, b in ud]
         target = (vx, vy, wz)
         xi = self._xi
+        if k < 1.0 or peak > self.max_drive_speed:
+            rx, ry, rw = vx - wz * cy, vy + wz * cx, wz
+        # caps of the realised twist (of the point `about`): no component beyond both the (limited) request and
+        # the current twist -- the twist never overshoots the request -- and never beyond the platform limits
+        tol = 1e-12 * self.max_drive_speed
+        self._about = (cx, cy)
+        self._caps = (
+            max(abs(rx), abs(xi[0] - xi[2] * cy)) + tol,
+            max(abs(ry), abs(xi[1] + xi[2] * cx)) + tol,
+            min(max(abs(rw), abs(xi[2])) + tol, self.max_yaw_rate),
+            self.max_platform_speed,
+        )
         if xi[0] == 0.0 and xi[1] == 0.0 and xi[2] == 0.0:
             new = self._rest_step(target, ud)
         else:
