@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..errors import InputError
+
 #: robots the demo shows: (command-line name, file stem)
 DEMO_ROBOTS = ("tfs", "tfs-4miwd", "pa10", "pa10-rail2")
 
@@ -47,6 +49,8 @@ def run(args) -> int:
     from .view import CAMERAS, load_robot
 
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: exists and is not a folder")
     out.mkdir(parents=True, exist_ok=True)
     written = []
     tfs = None

@@ -11,6 +11,8 @@ Prints the section-9 metrics as a table beside the seed's figure for the experim
 
 from __future__ import annotations
 
+import math
+
 from ..dynamics.channels import HORIZONTAL_MODELS, PARAM_SETS
 from ..errors import InputError
 
@@ -33,6 +35,8 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the synthetic motion and sensor noise")
     p.add_argument("--noise-mm", type=float, default=0.0, help="std of the sensor noise per sample, mm")
     p.add_argument("--quantization-um", type=float, default=0.0, help="encoder resolution, micrometres")
+    p.add_argument("--inject", action="append", default=[], metavar="FAULT@SECONDS",
+                   help="inject a safety fault (estop, remote-estop, bumper, sonar, watchdog, misalign, beam-leak)")
     p.add_argument("--json", metavar="PATH", help="write the result (schema tfs-kin/1)")
     p.add_argument("--plot", metavar="PATH.png", help="write error and effort plots (matplotlib PNG)")
     p.add_argument("--identify", metavar="CSV", help="instead of a study: identify a channel from a CSV of "
@@ -62,16 +66,22 @@ def run(args) -> int:
     from ..report import format_table, write_json
     from ..studies import linear
 
+    if args.closed_loop_kp is not None and not (math.isfinite(args.closed_loop_kp) and args.closed_loop_kp > 0):
+        raise InputError(f"--closed-loop-kp must be a finite gain > 0 V/m, got {args.closed_loop_kp}")
     if args.identify:
         return _identify(args)
-    if args.noise_mm < 0 or args.quantization_um < 0:
-        raise InputError("--noise-mm and --quantization-um must be >= 0")
+    if not (args.noise_mm >= 0 and args.quantization_um >= 0 and math.isfinite(args.noise_mm)
+            and math.isfinite(args.quantization_um)):  # fmt: skip
+        raise InputError("--noise-mm and --quantization-um must be finite and >= 0")
     opts = dict(
         experiment=args.experiment, horizontal=args.horizontal, height_in=args.height_in, seed=args.seed,
         alignment_kind=args.alignment, controller=args.controller, noise_std_m=args.noise_mm * 1e-3,
         quantization_m=args.quantization_um * 1e-6,
     )  # fmt: skip
-    result = linear.run(args.activity, args.scheme, args.params, **opts)
+    from ..safety.faults import parse_inject
+
+    inject = [parse_inject(s) for s in args.inject]  # malformed strings fail here, before the simulation
+    result = linear.run(args.activity, args.scheme, args.params, inject=inject, **opts)
     inp = result.inputs
     title = (f"tfs-kin linear: {inp['experiment']} / {inp['activity']} / scheme={inp['scheme']} / "
              f"params={inp['params']} ({inp['motion']})")  # fmt: skip
@@ -81,8 +91,14 @@ def run(args) -> int:
         print(format_table(seed, "seed figures for comparison"))
     if args.json:
         write_json(result, args.json)
+    if result.events:
+        print(format_table({e["fault"]: {"t": e["t"], "drives_disabled_at": e["drives_disabled_at"],
+                                         "xray_off_at": e["xray_off_at"]} for e in result.events},
+                           "safety events (s)"))  # fmt: skip
     if args.plot:
         res, _, experiment = linear.simulate(args.activity, args.scheme, args.params, **opts)
+        if inject:
+            res, _ = linear.supervised(res, inject)
         path = linear.plot_result(res, args.plot, title=title)
         print(f"plot: {path}")
     return 0

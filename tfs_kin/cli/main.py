@@ -17,8 +17,18 @@ from ..errors import TfsKinError
 SUBCOMMANDS = ("demo", "follow", "linear", "pitch", "view", "sweep")
 
 
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line on stderr (``prog: error: message``) and exit 2.
+
+    Subparsers are created with the same class, so every subcommand behaves alike; ``--help`` is unchanged.
+    """
+
+    def error(self, message: str):  # noqa: D401 - argparse API
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="tfs-kin",
         description="Plan and check how the Tracking Fluoroscope System follows a person.",
     )

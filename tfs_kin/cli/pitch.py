@@ -22,6 +22,8 @@ def register(subparsers) -> None:
     p.add_argument("--html", metavar="PATH", help="write a MeshCat static HTML animation")
     p.add_argument("--plot", metavar="PATH", help="write a matplotlib PNG of errors and joints")
     p.add_argument("--json", metavar="PATH", help="write the tfs-kin/1 JSON result")
+    p.add_argument("--inject", action="append", default=[], metavar="FAULT@SECONDS",
+                   help="inject a safety fault (estop, remote-estop, bumper, sonar, watchdog, misalign, beam-leak)")
     p.set_defaults(func=run)
 
 
@@ -32,6 +34,9 @@ def run(args) -> int:
     def log(msg: str) -> None:
         print(f"[pitch] {msg}", file=sys.stderr, flush=True)
 
+    from ..safety.faults import parse_inject
+
+    inject = [parse_inject(s) for s in args.inject]  # malformed strings fail before the study runs
     res = run_pitch(
         args.data,
         rails=args.rails,
@@ -44,6 +49,7 @@ def run(args) -> int:
         compare=not args.no_compare,
         realtime=not args.no_realtime,
         progress=log,
+        inject=inject,
     )
     m = dict(res.metrics)
     m.pop("phases", None)

@@ -625,6 +625,7 @@ class ClosedLoop:
             "patterns": len(keys),
             "inverted_loop_gain": self._rho,
             "jit": kern is not _kernel,
+            "output_map": P["s_mat"],  # S: error = reference - y S^T (used to re-evaluate braked runs)
         }
         return SimResult(self.channels, t, y, v, u, m, err, r, sat, info)
 

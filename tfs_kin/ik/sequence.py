@@ -25,7 +25,8 @@ from .tracker import IkResult, PoseTracker
 
 __all__ = ["REASONS", "TrackResult", "diagnose", "track_sequence"]
 
-REASONS = ("out_of_reach", "speed", "joint_limit", "singularity", "local_minimum")
+REASONS = ("out_of_reach", "speed", "joint_limit", "singularity", "local_minimum", "safety_stop")
+#: ``safety_stop``: the safety supervisor disabled the drives (an injected or detected fault); the arm holds
 
 
 @dataclass

@@ -26,6 +26,7 @@ the same arguments give bit-identical output. The tests compare its statistics w
 from __future__ import annotations
 
 import math
+
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 

@@ -296,6 +296,9 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     pd_kp, pd_kd = PLATFORM_PD.kp_v_per_m, PLATFORM_PD.kd_v_s_per_m
     pd_scale = np.array([1.0, 1.0, M[2, 2] / M[0, 0]])
     n = plant.n
+    # master -> slave voltage scale: the slave's mass per unit force relative to the master's
+    al_scale = (m_ax[0] * plant.c_axes[1] / (m_ax[1] * plant.c_axes[0]),
+                m_ax[2] * plant.c_axes[3] / (m_ax[3] * plant.c_axes[2]))
 
     est = _Estimators(sc, cfg.heading_process_noise, cfg.joint_process_noise)
     cam_q: list = []  # (t_arrive, t_capture, z)
@@ -437,10 +440,6 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         ax_ref[:2] += ebx
         ax_v[:2] += evx
         np.clip(ax_ref, geo.axis_lo, geo.axis_hi, out=ax_ref)
-        # alignment (seed 8.3, master-slave): the source side (rx, rz) follows the detector side's encoders
-        # (lx, lz), which follow the plan; the image is taken on the detector, so it leads
-        ax_ref[0], ax_v[0] = 0.5 * (ax_ref[0] + ax[1]), 0.5 * (ax_v[0] + nu[4])
-        ax_ref[2], ax_v[2] = 0.5 * (ax_ref[2] + ax[3]), 0.5 * (ax_v[2] + nu[6])
         e_ax = ax_ref - ax
         ua = kp_ax * e_ax + kd_ax * (ax_v - nu[3:])
         # decoupling: the horizontal axes feel the platform's base-x acceleration (seed 8.2, eq 41)
@@ -449,6 +448,11 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             ua += (m_ax * ref_a[3:] + m_couple * axr + plant.b_axes * ax_v) / plant.c_axes
         else:
             ua += m_couple * axr / plant.c_axes
+        # alignment (seed 8.3, master-slave): the detector side (lx, lz) follows the plan; the source side
+        # (rx, rz) gets the master's voltage scaled to its own channel (equal acceleration per volt) plus a PD
+        # on the encoder difference, so both carriages move as one even while the master saturates
+        ua[0] = ua[1] * al_scale[0] + kp_ax[0] * (ax[1] - ax[0]) + kd_ax[0] * (nu[4] - nu[3])
+        ua[2] = ua[3] * al_scale[1] + kp_ax[2] * (ax[3] - ax[2]) + kd_ax[2] * (nu[6] - nu[5])
         # 8. supervisor: may cut the drives (zero voltage, brakes) and the x-ray within this tick
         if supervisor is not None:
             sup_inputs = SafetyInputs(rx_m=float(ax[0]), lx_m=float(ax[1]), rz_m=float(ax[2]), lz_m=float(ax[3]))

@@ -252,7 +252,11 @@ def run(activity: str = "gait", scheme: str = "coupled", params: str = "identifi
     ``"legacy-pi"``, the pre-seed error-scheduled PI).
     """
     t0 = time.perf_counter()
+    inject = tuple(options.pop("inject", ()) or ())
     res, motion, experiment = simulate(activity, scheme, params, **options)
+    events = None
+    if inject:
+        res, events = supervised(res, inject)
     wall = time.perf_counter() - t0
     metrics = experiment_metrics(experiment, res)
     inputs = {
@@ -270,8 +274,45 @@ def run(activity: str = "gait", scheme: str = "coupled", params: str = "identifi
         "alignment": options.get("alignment_kind", "sensor"),
     }
     seed_fig = SEED_FIGURES.get(experiment, {})
-    return StudyResult("linear", inputs, metrics, wall, simulated_s=float(res.t[-1]),
+    if inject:
+        inputs["inject"] = [str(i) if isinstance(i, str) else f"{i.fault}@{i.t_s:g}" for i in inject]
+    return StudyResult("linear", inputs, metrics, wall, simulated_s=float(res.t[-1]), events=events,
                        extra={"seed_figures": seed_fig})  # fmt: skip
+
+
+def supervised(res, injections):
+    """``res`` as it runs under the safety supervisor with ``injections`` (``"fault@t"``), and the events.
+
+    The supervisor is replayed over the channels' encoder readings (:mod:`tfs_kin.safety.replay`); from the
+    first tick with the drives disabled every channel gets zero voltage and brakes to rest
+    (:data:`~tfs_kin.safety.replay.BRAKE_DECEL_MPS2`), and the errors are re-evaluated on the braked motion.
+    """
+    from ..safety.replay import BRAKE_DECEL_MPS2, brake_trajectory, supervise
+
+    ch = list(res.channels)
+    enc = {c: res.y[:, ch.index(c)] for c in ("rx", "lx", "rz", "lz") if c in ch}
+    if "rx" in enc and "lx" not in enc:
+        enc["lx"] = enc["rx"]  # one horizontal axis simulated: the other side follows it exactly
+    if "lx" in enc and "rx" not in enc:
+        enc["rx"] = enc["lx"]
+    if "rz" in enc and "lz" not in enc:
+        enc["lz"] = enc["rz"]
+    if "lz" in enc and "rz" not in enc:
+        enc["rz"] = enc["lz"]
+    run = supervise(res.t, injections, **enc)
+    if run.trip_index is None:
+        return res, run.events
+    k = run.trip_index
+    decel = [BRAKE_DECEL_MPS2["platform" if c == "platform" else "axis"] for c in ch]
+    y, v = brake_trajectory(res.t, res.y, res.v, k, decel)
+    u = res.u.copy()
+    u[k:] = 0.0
+    m = res.m.copy()
+    m[k:] = 0.0
+    err = res.reference - y @ np.ascontiguousarray(np.asarray(res.info["output_map"]).T)
+    info = dict(res.info, safety_trip_s=float(res.t[k]))
+    out = type(res)(res.channels, res.t, y, v, u, m, err, res.reference, res.saturation_v, info)
+    return out, run.events
 
 
 def plot_result(res, path, title: str | None = None):

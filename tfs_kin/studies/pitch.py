@@ -135,6 +135,41 @@ def _per_sample(evals: list[PitchEval]) -> list[dict]:
     return out
 
 
+def _apply_safety(arm: StudyArm, evals: list[PitchEval], base, injections) -> list[dict]:
+    """Run each pitch under the safety supervisor with ``injections`` (times from the pitch's first sample).
+
+    The supervisor is replayed over the pitch (:func:`tfs_kin.safety.replay.supervise`): the arm's bracket is
+    one rigid body, so its source and detector encoders agree and only the injected faults can trip it. From the
+    first sample with the drives disabled the arm holds its configuration (brakes); those samples are untracked
+    with reason ``safety_stop`` and their errors are those of the held pose. Returns the events, each with the
+    pitch's name.
+    """
+    from ..safety.replay import supervise
+    from .pitch_eval import _to_model, base_placement
+
+    events = []
+    for e in evals:
+        t = e.pitch.time - e.pitch.time[0]
+        run = supervise(t, injections)
+        for ev in run.events:
+            events.append(dict(ev, pitch=e.pitch.name))
+        if run.trip_index is None:
+            continue
+        k = run.trip_index
+        targets, _ = _to_model(e.pitch, base_placement(base, e.pitch.mount))
+        for tr in (e.track, e.realtime):
+            if tr is None:
+                continue
+            hold = tr.q[k - 1].copy() if k > 0 else tr.q[0].copy()
+            for i in range(k, len(targets)):
+                tr.q[i] = hold
+                pe, re = arm.tracker.errors(hold, targets[i])
+                tr.position_error_m[i], tr.rotation_error_rad[i] = pe, re
+                tr.tracked[i] = False
+                tr.reasons[i] = "safety_stop"
+    return events
+
+
 def _run_arm(rails: int, pitches, *, optimize: bool, realtime: bool, seed: int, search: dict, log) -> tuple:
     import tfs_kin as tk
 
@@ -169,6 +204,7 @@ def run_pitch(
     realtime: bool = True,
     search: dict | None = None,
     progress=None,
+    inject=(),
 ) -> StudyResult:
     """Run the pitch study and return its :class:`~tfs_kin.report.StudyResult` (see the module docstring).
 
@@ -189,6 +225,7 @@ def run_pitch(
     for r in [rails] + ([0] if rails > 0 and compare else []):
         runs[r] = _run_arm(r, pitches, optimize=optimize_base, realtime=realtime, seed=seed, search=search, log=log)
     arm, base, evals = runs[rails]
+    events = _apply_safety(arm, evals, base, inject) if inject else None
     metrics = summarize(arm, evals, base, optimize_base)
     if len(runs) > 1:
         metrics["rails_comparison"] = {}
@@ -224,9 +261,12 @@ def run_pitch(
         },
         "bracket": {"arc_depth_m": PITCH_BRACKET.arc_depth_m, "face_distance_m": PITCH_BRACKET.face_distance_m},
     }
+    if inject:
+        inputs["inject"] = [str(i) if isinstance(i, str) else f"{i.fault}@{i.t_s:g}" for i in inject]
     simulated = float(sum(p.time[-1] - p.time[0] for p in pitches))
     result = StudyResult(
-        "pitch", inputs, metrics, wall_s=0.0, simulated_s=simulated, extra={"pitches": _per_sample(evals)}
+        "pitch", inputs, metrics, wall_s=0.0, simulated_s=simulated, events=events,
+        extra={"pitches": _per_sample(evals)},
     )
     if html is not None:
         from .pitch_output import write_html

@@ -148,6 +148,9 @@ def run_sweep(cfg: dict, out_dir, backend: str = "loky", address: str | None = N
     """
     from joblib import Parallel, delayed, parallel_config
 
+    if not isinstance(n_jobs, int) or n_jobs == 0:
+        raise InputError(f"n_jobs: expected a non-zero integer (joblib: -1 = all cores), got {n_jobs!r}")
+
     choice(backend, "backend", BACKENDS)
     out_dir = Path(out_dir)
     case_dir = out_dir / "cases"

@@ -142,6 +142,9 @@ class SteeringLimiter:
         #: braking-envelope excess (units of max_steer_accel dt) tolerated when plainly continuing: the envelope
         #: is a look-ahead preference, not a limit
         self.envelope_slack = 0.05
+        #: from standstill, the platform rolls off along its current headings (and steers on the move) when
+        #: every wheel's velocity along them is within this angle of the desired one (rad); else it steers first
+        self.drive_off_angle = 45.0 * DEG
         self._inv_dt = 1.0 / self.dt
         self._half_acc_dt = 0.5 * self.max_steer_accel * self.dt
         self._inv_acc_dt = 1.0 / (self.max_steer_accel * self.dt)
@@ -180,10 +183,6 @@ class SteeringLimiter:
         self._stopping = False
         self._goal = [None] * self.n
         self._target_peak = None
-        # per-component magnitude caps of the realised twist (see step): vx, vy of the point `about`, wz, and
-        # the origin speed; plus that point
-        self._caps = (_INF, _INF, self.max_yaw_rate, self.max_platform_speed)
-        self._about = (0.0, 0.0)
         self._rest_goals = None
         self._last_s = 1.0
         self.fallback_ticks = 0
@@ -335,23 +334,15 @@ class SteeringLimiter:
             k_lo, k_hi, acc = k_lo_m, k_hi_m, accm
         tp = self._target_peak
         want = (tp / peak if peak > 0.0 else 1.0) if tp is not None else 1.0
-        # no component of the realised twist k (vx, vy, wz) may exceed its cap (the larger of the target's and
-        # the current twist's magnitude, and the platform limits): an upper bound on k, like the drive speed
-        bx, by, bw, bv = self._caps
-        cx, cy = self._about
+        # the realised twist k (vx, vy, wz) never exceeds the platform yaw-rate and speed limits (an upper bound
+        # on k, like the drive speed), so it cannot overshoot a request at those limits
         k_cap = _INF
-        m = abs(vx - wz * cy)
-        if m * k_cap > bx:
-            k_cap = bx / m
-        m = abs(vy + wz * cx)
-        if m * k_cap > by:
-            k_cap = by / m
         m = abs(wz)
-        if m * k_cap > bw:
-            k_cap = bw / m
+        if m > 0.0:
+            k_cap = self.max_yaw_rate / m
         m = math.hypot(vx, vy)
-        if m * k_cap > bv:
-            k_cap = bv / m
+        if m * k_cap > self.max_platform_speed:
+            k_cap = self.max_platform_speed / m
         if k_cap < k_hi:
             k_hi = k_cap
         if k_lo <= k_hi:
@@ -617,7 +608,6 @@ class SteeringLimiter:
             k = self.max_platform_speed / vo
         if k < 1.0:
             vx, vy, wz = vx * k, vy * k, wz * k
-        rx, ry, rw = vx, vy, wz  # request of the point `about`, within the platform limits
         vx += wz * cy
         vy -= wz * cx
         # desaturate the target: one scale for all wheels keeps the ICR
@@ -635,18 +625,6 @@ class SteeringLimiter:
             ud = [(a * k, b * k) for a, b in ud]
         target = (vx, vy, wz)
         xi = self._xi
-        if k < 1.0 or peak > self.max_drive_speed:
-            rx, ry, rw = vx - wz * cy, vy + wz * cx, wz
-        # caps of the realised twist (of the point `about`): no component beyond both the (limited) request and
-        # the current twist -- the twist never overshoots the request -- and never beyond the platform limits
-        tol = 1e-12 * self.max_drive_speed
-        self._about = (cx, cy)
-        self._caps = (
-            max(abs(rx), abs(xi[0] - xi[2] * cy)) + tol,
-            max(abs(ry), abs(xi[1] + xi[2] * cx)) + tol,
-            min(max(abs(rw), abs(xi[2])) + tol, self.max_yaw_rate),
-            self.max_platform_speed,
-        )
         if xi[0] == 0.0 and xi[1] == 0.0 and xi[2] == 0.0:
             new = self._rest_step(target, ud)
         else:
@@ -731,6 +709,49 @@ class SteeringLimiter:
             self._stopping = False
         return new
 
+    def _drive_off(self, target, ud, goals):
+        """From standstill with the steer rates ~0: the twist direction ``d`` whose wheel velocities lie along the
+        current headings (the null space of the n x 3 matrix of rows ``(-sin b_i, cos b_i, x_i cos b_i +
+        y_i sin b_i)``, i.e. every wheel's velocity has no component across its heading), if there is one (rank
+        < 3) and every wheel's velocity along it is within ``drive_off_angle`` of the wheel's desired velocity.
+        Then a first step from ``d`` towards the target is searched as in motion; ``None`` when there is no such
+        direction (the wheels steer at rest first)."""
+        b = self._b
+        rows = np.array([(-math.sin(a), math.cos(a), x * math.cos(a) + y * math.sin(a))
+                         for a, (x, y) in zip(b, self._xy, strict=True)])
+        _, sv, vt = np.linalg.svd(rows)
+        if self.n >= 3 and sv[2] > 1e-9 * sv[0]:
+            return None  # the headings do not meet at one ICR: no rigid twist rolls every wheel along them
+        d = vt[2]
+        cos_min = math.cos(self.drive_off_angle)
+        dot = 0.0
+        pairs = []
+        for (x, y), (tx, ty) in zip(self._xy, ud, strict=True):
+            ux, uy = d[0] - d[2] * y, d[1] + d[2] * x
+            pairs.append((ux, uy, tx, ty))
+            dot += ux * tx + uy * ty
+        sign = 1.0 if dot >= 0.0 else -1.0
+        for ux, uy, tx, ty in pairs:
+            rt = math.hypot(tx, ty)
+            if rt <= self.zero_speed:
+                continue
+            ru = math.hypot(ux, uy)
+            if ru <= 1e-9 * rt or sign * (ux * tx + uy * ty) < cos_min * ru * rt:
+                return None
+        p = (sign * float(d[0]), sign * float(d[1]), sign * float(d[2]))
+        self._goal = goals
+        self._target_peak = max(math.hypot(tx, ty) for _, _, tx, ty in pairs)
+        self._dxi = (0.0, 0.0, 0.0)
+        ev = self._eval(*p)
+        if ev[0] > 0.0 or ev[1] > 0.0 or ev[3] > 0.0 or ev[4] == 0.0:
+            return None
+        new, nb, ns = self._search(p, target, (0.0, 0.0, 0.0), ev)
+        if new == (0.0, 0.0, 0.0):
+            return None
+        self._rest_goals = None
+        self._commit(new, nb, ns)
+        return new
+
     def _rest_step(self, target, ud):
         """At standstill every heading is free (all speeds 0 = zero twist): steer each wheel independently to its
         target heading with a rate/acceleration-limited profile, then drive off along the target twist."""
@@ -760,19 +781,35 @@ class SteeringLimiter:
             # drive off when one tick can put every wheel on its goal within the steer limits: the first twist
             # is the target scaled to the largest drive-limited step (the headings do not change along it)
             aligned = True
+            band = (1.0 - self.search_margin) * acc_dt2  # the step search keeps this margin while steering
             for i in range(n):
                 if goals[i] is None:
                     if abs(w[i]) > acc_dt:
                         aligned = False
                     continue
                 e = _wrap(goals[i] - b[i])
-                if abs(e) > rate_dt or abs(e - w[i] * self.dt) > acc_dt2:
+                if abs(e) > rate_dt or abs(e - w[i] * self.dt) > band:
                     aligned = False
             if aligned:
+                saved = (list(b), list(w))
                 self._goal = goals
-                self._rest_goals = None
                 self._dxi = (0.0, 0.0, 0.0)
-                return self._moving_step(target, ud)
+                new = self._moving_step(target, ud)
+                if new != (0.0, 0.0, 0.0):
+                    self._rest_goals = None
+                    return new
+                # no drive-limited step was found after all: undo and keep steering at rest (the profiles keep
+                # their goal-rate feed-forward, so they do not hunt)
+                self._b, self._w = saved
+                b, w = self._b, self._w
+                self._stopping = False
+                self._s = [0.0] * n
+            if max(abs(v) for v in w) <= acc_dt:
+                # the wheels are not steering: if their current headings already agree on a rigid twist that
+                # heads the right way, roll off along it at once and steer on the move (no standstill wait)
+                new = self._drive_off(target, ud, goals)
+                if new is not None:
+                    return new
         # per-wheel steering profile (speeds stay 0, so the platform twist stays exactly 0)
         dt = self.dt
         wmax, amax = self.max_steer_rate, self.max_steer_accel
