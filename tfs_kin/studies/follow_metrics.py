@@ -7,6 +7,8 @@
 * effort: max |u| per channel in % of the amplifier limit, and the time spent saturated;
 * travel: horizontal range used and the smallest margin to the hard travel;
 * steering: peak steer rate and acceleration; rigid-body consistency (slip) residual;
+* ``joint_error_tracked_max_mm``: the joint error on the ticks where the camera tracks the joint (not coasting
+  across a dropout or an occlusion), and ``camera_coasting_s``;
 * ``constraint_violations``: ticks on which a hard limit was broken: an axis at its end stop, alignment beyond
   the encoder watchdog's 5 mm, a steer rate or drive speed command beyond its limit.
 """
@@ -94,6 +96,13 @@ def follow_metrics(series, mot, plant, geo, limiter=None) -> dict:
     viol[1:] |= np.any(np.abs(rate) > max_rate * (1 + 1e-6), axis=1)
     viol |= np.any((axes <= plant.lower + 1e-12) | (axes >= plant.upper - 1e-12), axis=1)
     out["constraint_violations"] = int(np.count_nonzero(viol))
+    # the same joint error on the ticks where the camera is tracking (not coasting across a dropout or an
+    # occlusion): separates what the sensors cannot see from what the controller and the drives do
+    tracked = ~series["predicting"][:, 0]
+    out["joint_error_tracked_max_mm"] = (
+        float(np.max(np.linalg.norm(e[tracked], axis=1)) * 1e3) if tracked.any() else None
+    )
+    out["camera_coasting_s"] = float(np.count_nonzero(~tracked) * dt)
     norm = np.linalg.norm(e, axis=1)
     out["fov_lost_s"] = float(np.count_nonzero(norm > FIELD_OF_VIEW_ERROR_M) * dt)
     pred = series["predicting"]
