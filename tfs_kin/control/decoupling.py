@@ -25,6 +25,7 @@ from scipy import signal
 
 from ..dynamics.coupling import MechanicalModel, TransferMatrix, cancel_common_roots
 from ..errors import InputError, ModelError
+from ..validation import finite_array
 
 SCHEMES = ("coupled", "simplified", "inverted", "ideal")
 
@@ -120,8 +121,17 @@ def ideal(mm: MechanicalModel) -> Realisation:
     return Realisation(a_f, b_f, tinv @ (mm.damping + mm.mass_matrix @ a_f), tinv @ mm.mass_matrix @ b_f)
 
 
+def _square(d_off, name: str = "d_off") -> np.ndarray:
+    """``d_off`` as a finite square (n, n) float array (InputError otherwise)."""
+    arr = finite_array(d_off, name)
+    if arr.ndim != 2 or arr.shape[0] != arr.shape[1]:
+        raise InputError(f"{name}: expected a square (n, n) matrix, got shape {arr.shape}")
+    return arr
+
+
 def loop_gain_radius(d_off: np.ndarray) -> float:
     """Spectral radius of ``|D_off|``: < 1 means ``u = sat(a + D_off u)`` has exactly one solution."""
+    d_off = _square(d_off)
     if d_off.size == 0:
         return 0.0
     return float(np.max(np.abs(np.linalg.eigvals(np.abs(d_off)))))
@@ -141,8 +151,17 @@ def check_well_posed(d_off: np.ndarray) -> float:
 def solve_inverted(a, d_off, lo, hi, tol: float = 1e-13, max_iter: int = 200) -> np.ndarray:
     """The unique ``u`` with ``u = clip(a + D_off u, lo, hi)`` (contraction iteration from the unsaturated
     solution). Requires ``rho(|D_off|) < 1`` (:func:`check_well_posed`)."""
-    a = np.asarray(a, dtype=float)
+    a = finite_array(a, "a", (None,))
     n = a.size
+    d_off = _square(d_off)
+    if d_off.shape != (n, n):
+        raise InputError(f"d_off: expected shape ({n}, {n}) to match a, got {d_off.shape}")
+    lo = np.broadcast_to(_bound(lo, "lo", n), (n,))
+    hi = np.broadcast_to(_bound(hi, "hi", n), (n,))
+    if np.any(lo > hi):
+        k = int(np.argmax(lo > hi))
+        raise InputError(f"saturation bounds reversed: lo[{k}] = {lo[k]} > hi[{k}] = {hi[k]}")
+    check_well_posed(d_off)
     u = np.linalg.solve(np.eye(n) - d_off, a)
     for _ in range(max_iter):
         new = np.clip(a + d_off @ u, lo, hi)
@@ -150,3 +169,16 @@ def solve_inverted(a, d_off, lo, hi, tol: float = 1e-13, max_iter: int = 200) ->
             return new
         u = new
     raise InputError("inverted decoupling: algebraic loop did not converge")  # pragma: no cover
+
+
+def _bound(value, name: str, n: int) -> np.ndarray:
+    """A saturation bound: scalar or (n,), not NaN (+-inf allowed: unbounded)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a number or ({n},) numbers, got {value!r}") from None
+    if arr.shape not in ((), (n,)):
+        raise InputError(f"{name}: expected a scalar or shape ({n},), got {arr.shape}")
+    if np.any(np.isnan(arr)):
+        raise InputError(f"{name}: contains NaN")
+    return arr

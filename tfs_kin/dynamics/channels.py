@@ -18,7 +18,7 @@ Two parameter sets exist (SPEC section 3, "Known inconsistency"):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 from ..errors import InputError
 from ..params import (
@@ -208,13 +208,24 @@ def carried_mass_kg(axis: str) -> float:
 
 
 def with_values(ch: ChannelParams, **changes) -> ChannelParams:
-    """A copy of ``ch`` with some fields changed (validated: masses, C and b must stay positive, finite)."""
+    """A copy of ``ch`` with some fields changed (validated: masses, C and b must stay positive, finite).
+
+    An unknown field name raises InputError listing the valid ones."""
+    if not isinstance(ch, ChannelParams):
+        raise InputError(f"with_values: expected a ChannelParams, got {type(ch).__name__}")
+    valid = [f.name for f in fields(ch)]
+    unknown = sorted(set(changes) - set(valid))
+    if unknown:
+        raise InputError(f"{ch.name}: unknown field(s) {', '.join(unknown)}; valid: {', '.join(valid)}")
     out = replace(ch, **changes)
     for key in ("mass_kg", "force_per_volt_n", "damping_n_s_per_m"):
         val = getattr(out, key)
         if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0.0):
             raise InputError(f"{ch.name}.{key}: must be a positive finite number, got {val!r}")
-    lo, hi = out.saturation_v
+    try:
+        lo, hi = (float(v) for v in out.saturation_v)
+    except (TypeError, ValueError):
+        raise InputError(f"{ch.name}.saturation_v: expected (lo, hi) in V, got {out.saturation_v!r}") from None
     if not lo < hi:
         raise InputError(f"{ch.name}.saturation_v: need lo < hi, got {out.saturation_v}")
     return out

@@ -41,6 +41,8 @@ from .kernels import pose_error6, pose_error_into, project_rows, saturate, step_
 __all__ = ["Capsule", "IkResult", "IkSettings", "PoseTracker", "pose_error"]
 
 _AXES = {"x": 0, "y": 1, "z": 2, 0: 0, 1: 1, 2: 2}
+#: control points of the clearance objective when ``clearance_joints`` is not given (PA-10 elbow and wrist)
+DEFAULT_CLEARANCE_JOINTS = ("j4", "j6")
 
 
 @dataclass(frozen=True)
@@ -161,7 +163,9 @@ class PoseTracker:
     the tool in that frame (a new frame ``"ik_tool"`` is added to a private copy of the model); ``free_axis``:
     ``None`` for a full 6-DOF pose task, or ``"x"``/``"y"``/``"z"`` -- the tool axis whose direction is
     controlled while rotation about it is free (5-DOF). ``velocity_limits`` (rad/s or m/s per joint) default to
-    the model's; joint limits are the model's position limits. A tracker keeps scratch buffers and a Pinocchio
+    the model's; joint limits are the model's position limits. ``clearance_joints``: joints whose origins keep
+    the clearance from obstacles (each must exist, else ModelError; default :data:`DEFAULT_CLEARANCE_JOINTS`
+    where the model has them). A tracker keeps scratch buffers and a Pinocchio
     ``Data``: use one per thread / process.
     """
 
@@ -174,7 +178,7 @@ class PoseTracker:
         free_axis: str | int | None = None,
         settings: IkSettings | None = None,
         velocity_limits=None,
-        clearance_joints: tuple[str, ...] = ("j4", "j6"),
+        clearance_joints: tuple[str, ...] | None = None,
     ) -> None:
         if model.nq != model.nv:
             raise ModelError(
@@ -212,7 +216,16 @@ class PoseTracker:
             raise InputError(f"velocity_limits: expected {self.model.nv} positive values")
         self._mid = 0.5 * (self.lower + self.upper)
         self._inv_range2 = 1.0 / np.maximum(self.upper - self.lower, 1e-9) ** 2
-        self._clear_ids = [self.model.getJointId(n) for n in clearance_joints if self.model.existJointName(n)]
+        if clearance_joints is None:  # the PA-10's elbow and wrist, where the model has them
+            names = [n for n in DEFAULT_CLEARANCE_JOINTS if self.model.existJointName(n)]
+        else:
+            names = [clearance_joints] if isinstance(clearance_joints, str) else list(clearance_joints)
+            missing = [n for n in names if not (isinstance(n, str) and self.model.existJointName(n))]
+            if missing:
+                raise ModelError(
+                    f"clearance_joints: no joint {', '.join(map(repr, missing))} in model {self.model.name!r}"
+                )
+        self._clear_ids = [self.model.getJointId(n) for n in names]
         self.nv = self.model.nv
         self._axis = -1 if self.free_axis is None else self.free_axis
         self._zero = np.zeros(self.nv)

@@ -220,6 +220,9 @@ def preprocess(
     :func:`lowpass` (``cutoff_hz``; ``None`` skips it). Raw marker channels (``marker:*``) are dropped unless
     ``keep_raw``.
     """
+    if not isinstance(rec, Recording):
+        raise InputError(f"rec: expected a Recording, got {type(rec).__name__}")
+    max_gap_s = finite_scalar(max_gap_s, "max_gap_s", nonnegative=True)  # checked even when nothing is missing
     if not keep_raw:
         kept = {k: v for k, v in rec.joints.items() if not k.startswith("marker:")}
         if kept and len(kept) != len(rec.joints):

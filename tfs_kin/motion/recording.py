@@ -47,7 +47,13 @@ class Recording:
     source: Mapping[str, object] = field(default_factory=dict)
 
     def __post_init__(self):
-        t = np.asarray(self.time, dtype=float)
+        try:
+            t = np.asarray(self.time, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"Recording {self.name!r}: time is not numeric ({exc})") from None
+        if not isinstance(self.joints, Mapping):
+            kind = type(self.joints).__name__
+            raise InputError(f"Recording {self.name!r}: joints must be a mapping name -> (N, 3), got {kind}")
         if t.ndim != 1 or t.size < 2:
             raise InputError(f"Recording {self.name!r}: time must be 1-D with at least 2 samples, got {t.shape}")
         if not np.all(np.isfinite(t)):
@@ -62,7 +68,10 @@ class Recording:
             raise InputError(f"Recording {self.name!r}: no joints")
         joints = {}
         for key, val in self.joints.items():
-            arr = np.asarray(val, dtype=float)
+            try:
+                arr = np.asarray(val, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise InputError(f"Recording {self.name!r}: joint {key!r} is not numeric ({exc})") from None
             if arr.shape != (t.size, 3):
                 raise InputError(f"Recording {self.name!r}: joint {key!r} has shape {arr.shape}, want ({t.size}, 3)")
             if np.any(np.isinf(arr)):

@@ -7,7 +7,8 @@ Everything takes plain arrays in the world frame (x, y horizontal, z up; m, rad,
   i.e. the seed's centre-shoulder point x_s/g), ``torso_yaw``: (N,) or scalar, the direction the chest faces;
 * ``joint_xyz``: (N, 3) or (3,) joint of interest; ``beam_xz``: (N, 2) or (2,) beam centre in ``base_link``:
   x (= horizontal carriage position) and height above the floor (= vertical axis value) -- or (N, 3) / (3,)
-  the beam-centre point in the world (e.g. the ``beam_center`` frame of the robot model).
+  the beam-centre point in the world (e.g. the ``beam_center`` frame of the robot model; equations only, the
+  simulated :class:`Camera` takes the (N, 2) form).
 
 Laser (eqs 2-4). The scanner sits at ``laser_xy`` in ``base_link`` and looks along -x. It sees the chest as an
 ellipse (half depth along the facing direction, half width across) and returns points with range noise inside
@@ -33,7 +34,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..params import GEOMETRY, MOTION_SENSORS, RATES
-from ..validation import finite_array, finite_scalar
+from ..validation import finite_array, finite_scalar, increasing_time
 from .recording import Recording
 
 # defaults: tfs_kin.params.MOTION_SENSORS (assumptions, documented there)
@@ -146,13 +147,14 @@ def camera_offsets_eq(joint_xyz, platform_pose, beam_xz, *, d_pg_m: float = 0.0)
     return np.stack([jb[:, 0] - beam[:, 0], j[:, 2] - finite_scalar(d_pg_m, "d_pg_m") - beam[:, 1]], axis=1)
 
 
-def _beam_rows(beam):
-    """(N, 2) base_link (x, height) or (N, 3) world beam-centre points, as given."""
+def _beam_rows(beam, widths=(2, 3)):
+    """(N, 2) base_link (x, height) or (N, 3) world beam-centre points, as given (``widths``: allowed forms)."""
     arr = finite_array(beam, "beam_xz")
     if arr.ndim == 1:
         arr = arr[None, :]
-    if arr.ndim != 2 or arr.shape[1] not in (2, 3):
-        raise InputError(f"beam_xz: expected (2,), (3,), (N, 2) or (N, 3), got {arr.shape}")
+    if arr.ndim != 2 or arr.shape[1] not in widths:
+        want = " or ".join(f"({w},), (N, {w})" for w in widths)
+        raise InputError(f"beam_xz: expected shape {want}, got {arr.shape}")
     return arr
 
 
@@ -233,6 +235,10 @@ class LaserScanner:
         if method not in ("line", "ellipse"):
             raise InputError(f"method must be 'line' or 'ellipse', got {method!r}")
         self.method = method
+        # a line through the points needs 2 of them, the 3-parameter ellipse fit 3
+        need = 2 if method == "line" else 3
+        if isinstance(min_points, bool) or not isinstance(min_points, int | np.integer) or min_points < need:
+            raise InputError(f"min_points: expected an integer >= {need} for method {method!r}, got {min_points!r}")
         self.min_points = int(min_points)
         self._rng = np.random.default_rng(seed)
         self._next_t: float | None = None
@@ -365,7 +371,7 @@ def laser_scan(time, chest_xy, torso_yaw, platform_pose, **scanner) -> LaserRead
     """Batch laser simulation: inputs sampled at ``time`` (N,) are linearly interpolated at the scan times
     t_k = time[0] + k / rate_hz; ``scanner`` are :class:`LaserScanner` arguments."""
     sc = LaserScanner(**scanner)
-    t = finite_array(time, "time", (None,))
+    t = increasing_time(time, "time")
     tk = t[0] + np.arange(int(np.floor((t[-1] - t[0]) * sc.rate_hz + 1e-9)) + 1) / sc.rate_hz
     chest = _interp_rows(t, _as_rows(chest_xy, "chest_xy", 2), tk)
     pose = _interp_rows(t, _as_rows(platform_pose, "platform_pose", 3), tk, angle_cols=(2,))
@@ -405,7 +411,9 @@ class Camera:
     """Joint camera at ``rate_hz`` (60) with ``latency_s``, white ``noise_m``, ``drop_prob`` per frame,
     occlusion episodes (``occlusion_rate_hz`` starts per second, durations uniform in ``occlusion_s``),
     ``view_half_m`` (a joint farther from the image centre is out of view), ``d_pg_m`` (eq 6) and ``seed``.
-    Frame k is captured at t0 + k / rate_hz (t0 = the first time seen)."""
+    Frame k is captured at t0 + k / rate_hz (t0 = the first time seen). The camera reads the beam centre as
+    the axes report it: ``beam_xz`` must be (N, 2) / (2,) base_link (x, height); the world-point form (N, 3) is
+    only taken by :func:`camera_offsets_eq` (a 3-column array here is rejected rather than guessed at)."""
 
     def __init__(
         self,
@@ -473,7 +481,7 @@ class Camera:
 
     def stream(self, time, joint_xyz, platform_pose, beam_xz) -> CameraStream:
         """Batch: frames at t0 + k / rate_hz over ``time`` (N,), inputs linearly interpolated there."""
-        t = finite_array(time, "time", (None,))
+        t = increasing_time(time, "time")
         if self._t0 is None:
             self._t0 = float(t[0])
         n = int(np.floor((t[-1] - self._t0) * self.rate_hz + 1e-9)) + 1
@@ -481,7 +489,7 @@ class Camera:
         self._k = n
         j = _interp_rows(t, _as_rows(joint_xyz, "joint_xyz", 3), tk)
         pose = _interp_rows(t, _as_rows(platform_pose, "platform_pose", 3), tk, angle_cols=(2,))
-        beam = _interp_rows(t, _beam_rows(beam_xz), tk)
+        beam = _interp_rows(t, _beam_rows(beam_xz, (2,)), tk)
         meas, status = self._frames(tk, j, pose, beam)
         return CameraStream(tk, tk + self.latency_s, meas, status)
 
@@ -494,7 +502,7 @@ class Camera:
             self._t0 = t
         while self._t0 + self._k / self.rate_hz <= t + 1e-12:
             tk = np.array([self._t0 + self._k / self.rate_hz])
-            meas, status = self._frames(tk, joint_xyz, platform_pose, beam_xz)
+            meas, status = self._frames(tk, joint_xyz, platform_pose, _beam_rows(beam_xz, (2,)))
             self._queue.append((float(tk[0]), meas[0], STATUS[int(status[0])]))
             self._k += 1
         while self._queue and self._queue[0][0] + self.latency_s <= t + 1e-12:

@@ -37,6 +37,8 @@ from .recording import Recording
 
 ACTIVITIES = ("gait", "curvilinear-walk", "chair-rise", "deep-knee-bend", "step-up", "step-down")
 HEIGHTS_IN = (60.0, 66.0, 76.0)
+#: statures (inches) the generator accepts: its anthropometric scaling is meant for adults of 48..84 in
+HEIGHT_RANGE_IN = (48.0, 84.0)
 PATHS = ("straight", "arc", "s-curve", "turn")
 
 # stature fractions (Winter / Drillis-Contini) and joint-centre spacings (assumptions, see module doc)
@@ -489,8 +491,8 @@ def synthetic(activity: str, height_in: float = 66, seed: int = 0, **options) ->
     """
     choice(activity, "activity", ACTIVITIES)
     hin = finite_scalar(height_in, "height_in", positive=True)
-    if not 48.0 <= hin <= 84.0:
-        raise InputError(f"height_in must be within 48..84 inches, got {hin}")
+    if not HEIGHT_RANGE_IN[0] <= hin <= HEIGHT_RANGE_IN[1]:
+        raise InputError(f"height_in must be within {HEIGHT_RANGE_IN[0]:g}..{HEIGHT_RANGE_IN[1]:g} inches, got {hin}")
     if not isinstance(seed, int | np.integer) or seed < 0:
         raise InputError(f"seed must be a non-negative integer, got {seed!r}")
     group = {"gait": "walk", "curvilinear-walk": "walk", "step-up": "stairs", "step-down": "stairs"}.get(

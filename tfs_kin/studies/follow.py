@@ -58,6 +58,9 @@ PLATFORM_WN_RPS = 4.0
 #: saturation of the platform pose errors used by the steering and the platform servo (m, rad)
 POSE_ERR_SAT_M = 0.3
 POSE_ERR_SAT_RAD = 0.3
+#: innovations of the torso filter below this are never gated out as laser spikes (m): the chest sways
+#: ~50 mm about a smooth course, which a slow filter must not mistake for a stray return (those are 300 mm)
+TORSO_GATE_FLOOR_M = 0.15
 #: alignment deviation beyond which a tick counts as a constraint violation (the encoder watchdog's tolerance)
 ALIGNMENT_TOL_M = 0.005
 
@@ -88,6 +91,10 @@ class FollowConfig:
     steer_gain_per_s: float = 3.0
     #: process noise of the torso-heading filter (rad^2/s^3): small = follow the course, not the gait sway
     heading_process_noise: float = 0.05
+    #: process noise of the torso position filter (m^2/s^3) that sets the platform's station: small = the
+    #: platform follows the subject's mean walking motion (a constant-velocity filter has no lag at constant
+    #: speed) and leaves the gait-frequency sway of the chest to the axes and the standoff tolerance
+    torso_process_noise: float = 5.0
     #: process noise of the joint filter (m^2/s^3)
     joint_process_noise: float = 20.0
     #: 1: the blend also carries the velocity jump between plans (C1 reference); 0: position only (C0)
@@ -162,7 +169,7 @@ def _icr_flip(icr, twist, current):
 class _Estimators:
     """Joint (3-D) and torso (x, y, yaw) filters fed by the sensor queues."""
 
-    def __init__(self, sc: SensorConfig, heading_q: float = 0.2, joint_q: float = 5.0):
+    def __init__(self, sc: SensorConfig, heading_q: float = 0.2, joint_q: float = 5.0, torso_q: float = 5.0):
         self.joint = KinematicFilter(
             3, order=1, process_noise=joint_q, measurement_noise=max(sc.camera_noise_m, 1e-4), gate_floor=0.05,
             coast_s=0.1,
@@ -170,8 +177,8 @@ class _Estimators:
         )
         stale = sc.laser_latency_s + 1.5 / sc.laser_hz
         self.torso_xy = KinematicFilter(
-            2, order=1, process_noise=5.0, measurement_noise=max(sc.laser_noise_m, 1e-4), stale_s=stale,
-            gate_sigma=5.0,
+            2, order=1, process_noise=torso_q, measurement_noise=max(sc.laser_noise_m, 1e-4), stale_s=stale,
+            gate_sigma=5.0, gate_floor=TORSO_GATE_FLOOR_M,
         )
         #: the heading filter is slower (small process noise): the platform should not copy the torso's
         #: gait-frequency yaw oscillation, only its course
@@ -300,7 +307,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     al_scale = (m_ax[0] * plant.c_axes[1] / (m_ax[1] * plant.c_axes[0]),
                 m_ax[2] * plant.c_axes[3] / (m_ax[3] * plant.c_axes[2]))
 
-    est = _Estimators(sc, cfg.heading_process_noise, cfg.joint_process_noise)
+    est = _Estimators(sc, cfg.heading_process_noise, cfg.joint_process_noise, cfg.torso_process_noise)
     cam_q: list = []  # (t_arrive, t_capture, z)
     las_q: list = []
     ic = il = 0

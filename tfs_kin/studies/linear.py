@@ -57,6 +57,10 @@ CHANNELS_OF = {
 VIRTUAL_STEP_M = 0.100
 VIRTUAL_STEP_AT_S = 0.5
 VIRTUAL_STEP_DURATION_S = 2.0
+#: walking speeds accepted for ``speed_mps`` (m/s). Assumption: people switch from walking to running near
+#: 2 m/s and the fastest race walkers reach about 4 m/s; 3 m/s bounds any walk the TFS is meant to follow,
+#: and rejects a speed given in the wrong unit (e.g. mm/s or km/h passed as m/s).
+WALK_SPEED_RANGE_MPS = (0.0, 3.0)
 
 
 def _synthetic(activity: str, height_in: float, seed: int, speed_mps: float | None = None):
@@ -84,6 +88,13 @@ def motion_inputs(activity: str, height_in: float = 66.0, seed: int = 0, dt: flo
     then sample it.
     """
     choice(activity, "activity", ACTIVITIES)
+    if speed_mps is not None:
+        if activity != "gait":
+            raise InputError(f"speed_mps applies to the gait activity only, not {activity!r}")
+        speed_mps = finite_scalar(speed_mps, "speed_mps", positive=True)
+        lo, hi = WALK_SPEED_RANGE_MPS
+        if not lo < speed_mps <= hi:
+            raise InputError(f"speed_mps: {speed_mps:g} m/s is not a human walking speed ({lo:g} < v <= {hi:g} m/s)")
     if activity == "platform-walk":
         t = np.arange(int(round(WALK_DURATION_S / dt)) + 1) * dt
         x, _, _ = described_walk(t)
@@ -94,8 +105,6 @@ def motion_inputs(activity: str, height_in: float = 66.0, seed: int = 0, dt: flo
         step = np.where(t >= VIRTUAL_STEP_AT_S, VIRTUAL_STEP_M, 0.0)
         return {"t": t, "torso_x": np.zeros_like(t), "knee_x": step,
                 "knee_z": np.full_like(t, GEOMETRY.vertical_home_m), "source": "100 mm virtual step (8.3)"}  # fmt: skip
-    if speed_mps is not None and activity != "gait":
-        raise InputError("speed_mps applies to the gait activity only")
     rec = _preprocessed(activity, height_in, seed, speed_mps)
     t = np.arange(int(np.floor(rec.time[-1] / dt)) + 1) * dt
     chest = CubicSpline(rec.time, rec.joints["chest"], axis=0)(t)

@@ -21,10 +21,12 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 from dataclasses import fields
 from pathlib import Path
 
 from ..errors import InputError
+from ..motion.synthetic import HEIGHT_RANGE_IN
 from ..report import write_json
 from ..validation import choice
 from .follow import ACTIVITIES, CONTROLLERS, PARAM_SETS, VARIANTS, FollowConfig
@@ -70,11 +72,20 @@ def check_config(cfg, base=Path(".")) -> dict:
         choice(v, "variants", VARIANTS)
     for p in out.get("params", []):
         choice(p, "params", PARAM_SETS)
+    lo, hi = HEIGHT_RANGE_IN
     for h in out.get("subjects", []):
         if not isinstance(h, (int, float)) or isinstance(h, bool):
             raise InputError(f"sweep config: subject heights must be numbers (inches), got {h!r}")
+        if not (math.isfinite(h) and lo <= h <= hi):  # NaN fails too (json.loads accepts NaN)
+            raise InputError(f"sweep config: subject height {h!r} in is outside {lo:g}..{hi:g} inches")
     if "data" in out:
+        for d in out["data"]:
+            if not isinstance(d, str) or not d:
+                raise InputError(f"sweep config: 'data' entries must be file paths, got {d!r}")
         out["data"] = [str((base / d).resolve()) if not Path(d).is_absolute() else d for d in out["data"]]
+        missing = [d for d in out["data"] if not Path(d).exists()]
+        if missing:  # found now, not when a (possibly remote) worker reaches the case
+            raise InputError(f"sweep config: recording(s) not found: {', '.join(missing)}")
     fixed = cfg.get("fixed", {})
     if not isinstance(fixed, dict):
         raise InputError("sweep config: 'fixed' must be an object")

@@ -142,9 +142,11 @@ class SteeringLimiter:
         #: braking-envelope excess (units of max_steer_accel dt) tolerated when plainly continuing: the envelope
         #: is a look-ahead preference, not a limit
         self.envelope_slack = 0.05
-        #: from standstill, the platform rolls off along its current headings (and steers on the move) when
-        #: every wheel's velocity along them is within this angle of the desired one (rad); else it steers first
-        self.drive_off_angle = 45.0 * DEG
+        #: opt-in (0 = off): from standstill, roll off along the current headings (and steer on the move) when
+        #: they meet at one ICR and every wheel's velocity along them is within this angle (rad) of the desired
+        #: one. Off by default: it removes the start delay of a ramping request, but measured ~0.15 % conflict
+        #: ticks on random command sequences (vs ~0.0002 % without); see docs/wheels.md
+        self.drive_off_angle = 0.0
         self._inv_dt = 1.0 / self.dt
         self._half_acc_dt = 0.5 * self.max_steer_accel * self.dt
         self._inv_acc_dt = 1.0 / (self.max_steer_accel * self.dt)
@@ -184,6 +186,7 @@ class SteeringLimiter:
         self._goal = [None] * self.n
         self._target_peak = None
         self._rest_goals = None
+        self._env_budget = 0.0
         self._last_s = 1.0
         self.fallback_ticks = 0
         self.last_excess = 0.0
@@ -700,7 +703,7 @@ class SteeringLimiter:
         base, ev = self._continuation()
         if ev[0] > 0.0 or ev[3] > 0.0 or ev[1] > 0.0:
             base, ev = self._resolve_conflict(base, ev)
-        budget = (max(ev[1], 0.0), max(ev[2], 0.0), max(ev[3], 0.0))
+        budget = (max(ev[1], 0.0), max(ev[2], self._env_budget, 0.0), max(ev[3], 0.0))
         # when no continuation keeps the steer acceleration (budget > 0) this is the least excess found, and the
         # search then makes as much progress as that excess allows; _commit counts it in fallback_ticks
         new, nb, ns = self._search(base, t, budget, ev)
@@ -731,12 +734,17 @@ class SteeringLimiter:
             pairs.append((ux, uy, tx, ty))
             dot += ux * tx + uy * ty
         sign = 1.0 if dot >= 0.0 else -1.0
-        for ux, uy, tx, ty in pairs:
+        # coordinated: every wheel must roll the way the chosen branch has it (all forwards, or all backwards
+        # after a coordinated flip), so a later reversal or flip stays the same for all wheels
+        way = -sign if self._flip else sign
+        for (ux, uy, tx, ty), a in zip(pairs, b, strict=True):
             rt = math.hypot(tx, ty)
             if rt <= self.zero_speed:
                 continue
             ru = math.hypot(ux, uy)
             if ru <= 1e-9 * rt or sign * (ux * tx + uy * ty) < cos_min * ru * rt:
+                return None
+            if way * (ux * math.cos(a) + uy * math.sin(a)) <= 0.0:
                 return None
         p = (sign * float(d[0]), sign * float(d[1]), sign * float(d[2]))
         self._goal = goals
@@ -794,7 +802,19 @@ class SteeringLimiter:
                 saved = (list(b), list(w))
                 self._goal = goals
                 self._dxi = (0.0, 0.0, 0.0)
-                new = self._moving_step(target, ud)
+                # the wheels track goals that may turn: the braking envelope (stop on a fixed goal) is relaxed
+                # for this first step by the excess of a wheel turning at its goal's rate (0 for fixed goals)
+                ffmax = 0.0
+                prev = self._rest_goals
+                if prev is not None:
+                    for g, q in zip(goals, prev, strict=True):
+                        if g is not None and q is not None:
+                            ffmax = max(ffmax, abs(_wrap(g - q)) / self.dt)
+                self._env_budget = max(ffmax / (self.max_steer_accel * self.dt) - 1.0, 0.0)
+                try:
+                    new = self._moving_step(target, ud)
+                finally:
+                    self._env_budget = 0.0
                 if new != (0.0, 0.0, 0.0):
                     self._rest_goals = None
                     return new
@@ -804,7 +824,7 @@ class SteeringLimiter:
                 b, w = self._b, self._w
                 self._stopping = False
                 self._s = [0.0] * n
-            if max(abs(v) for v in w) <= acc_dt:
+            if self.drive_off_angle > 0.0 and max(abs(v) for v in w) <= acc_dt:
                 # the wheels are not steering: if their current headings already agree on a rigid twist that
                 # heads the right way, roll off along it at once and steer on the move (no standstill wait)
                 new = self._drive_off(target, ud, goals)
