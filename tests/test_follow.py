@@ -109,3 +109,43 @@ def test_variants_joints_and_controllers_run(variant, joint, side, controller):
     assert run.result.inputs["joint_name"] == f"{joint}_{side}"
     assert run.series["steer"].shape[1] == (4 if variant == "4miwd" else 2)
     assert np.all(np.isfinite(run.series["pose"]))
+
+
+def test_synthetic_knee_has_no_one_frame_jump():
+    """Issue 9 diagnosis: the synthetic knee jumped ~80 mm in one 120 Hz frame (7.9 m/s) when the leg left full
+    extension; with the smooth knee-flexion floor and the pre-swing push-off it stays a human swing speed."""
+    rec = tk.motion.synthetic("gait", height_in=66, seed=0)
+    t = np.asarray(rec.time)
+    for name in ("knee_left", "knee_right"):
+        speed = np.linalg.norm(np.diff(np.asarray(rec.joints[name]), axis=0), axis=1) / np.diff(t)
+        assert speed.max() < 6.0, name
+
+
+def test_tracked_joint_error_is_reported_and_bounded_by_the_total(gait_run):
+    m = gait_run.result.metrics
+    assert m["joint_error_tracked_max_mm"] is None or m["joint_error_tracked_max_mm"] <= m["joint_error_max_mm"]
+    assert 0.0 <= m["camera_coasting_s"] <= gait_run.motion.duration_s + 1e-9
+
+
+def test_joint_error_metric_is_the_offset_in_the_beam_center_frame(gait_run):
+    """The vectorised image error equals the joint's (x, z) in the model's ``beam_center`` frame (Pinocchio)."""
+    import math
+
+    import pinocchio as pin
+
+    from tfs_kin.studies.follow_control import StationGeometry
+    from tfs_kin.studies.follow_metrics import image_errors
+
+    s, rob, mot = gait_run.series, gait_run.robot, gait_run.motion
+    e = image_errors(s, mot, StationGeometry(rob))
+    data, fid = rob.model.createData(), rob.frame_id("beam_center")
+    for k in range(0, mot.t.size, 97):
+        q = rob.neutral()
+        x, y, yaw = s["pose"][k]
+        q[:4] = x, y, math.cos(yaw), math.sin(yaw)
+        for i, a in enumerate(("rx", "lx", "rz", "lz")):
+            q[rob.q_index(a)] = s["axes"][k, i]
+        pin.framesForwardKinematics(rob.model, data, q)
+        frame = data.oMf[fid]
+        rel = frame.rotation.T @ (mot.joint[min(k + 1, mot.t.size - 1)] - frame.translation)
+        assert np.allclose(e[k], rel[[0, 2]], atol=1e-9), k

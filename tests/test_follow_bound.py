@@ -49,3 +49,23 @@ def test_bound_grows_when_the_drives_are_weaker(setup):
     assert bw["subject_error_max_mm"] > bs["subject_error_max_mm"]
     # the axes absorb part of the platform's lag: the joint bound is below the subject bound
     assert bs["joint_error_x_max_mm"] <= bs["subject_error_max_mm"] + 1e-6
+
+
+def _turn(rate_rps, t_end=3.0, dt=1e-3):
+    """A subject standing still and turning on the spot at ``rate_rps`` from t = 1 s (heading only)."""
+    mot = _walk(0.0, t_end, dt)
+    yaw = np.clip(mot.t - 1.0, 0.0, None) * rate_rps
+    mot.torso[:, 2] = yaw
+    return mot
+
+
+def test_heading_bound_is_zero_without_a_turn_and_grows_with_the_turn_rate(setup):
+    robot, geo = setup
+    plant = PlanarPlant(robot, params="walk-calibrated")
+    still = feasibility_bound(_walk(0.4), plant, geo)["heading_error_max_deg"]
+    slow = feasibility_bound(_turn(0.2), plant, geo)["heading_error_max_deg"]
+    fast = feasibility_bound(_turn(3.0), plant, geo)["heading_error_max_deg"]
+    assert still < 0.01
+    assert 0.0 <= slow < fast
+    # a 3 rad/s spin needs far more yaw torque than two centreline drives give: tens of degrees behind
+    assert fast > 10.0

@@ -135,19 +135,20 @@ def test_achieved_twist_never_exceeds_the_platform_limits():
 
 
 def test_opt_in_drive_off_starts_rolling_at_once():
-    """With ``drive_off_angle`` set, a platform at rest whose headings already agree on a rigid twist close to the
-    request (here all 0: pure vx) rolls off on the first tick and steers on the move, within every limit."""
+    """With ``drive_off_angle`` set (off by default), a platform at rest whose headings already agree on a rigid
+    twist close to the request (here all 0: pure vx) rolls off on the first tick and steers on the move, within
+    every limit."""
     for pos in (TWO, FOUR):
         sol = IcrSolver(pos)
-        lim = SteeringLimiter(sol, dt=0.001)
-        lim.drive_off_angle = 45 * DEG
+        lim = SteeringLimiter(sol, dt=0.001, drive_off_angle=45 * DEG)
         reqs = _ramp(1500)
         ang, spd, ach = _run(lim, reqs)
         _check_limits(lim, sol, ang, spd)
         assert np.any(ach[0] != 0.0)
         assert np.abs(ach[300:] - reqs[300:]).max() <= 0.02
         # ... but never for a request far from what the headings allow (sideways: steer first, at rest)
-        lim = SteeringLimiter(sol, dt=0.001)
-        lim.drive_off_angle = 45 * DEG
+        lim = SteeringLimiter(sol, dt=0.001, drive_off_angle=45 * DEG)
         _, _, ach = _run(lim, [(0.0, 0.5, 0.0)] * 50)
         assert np.all(ach == 0.0)
+    with pytest.raises(tk.InputError):
+        SteeringLimiter(IcrSolver(TWO), drive_off_angle=math.pi / 2)

@@ -20,7 +20,8 @@ def register(subparsers) -> None:
     p.add_argument("--variant", choices=VARIANTS, default="2miwd")
     p.add_argument("--controller", choices=CONTROLLERS, default="wholebody")
     p.add_argument("--params", choices=("identified", "walk-calibrated"), default="walk-calibrated")
-    p.add_argument("--steering", choices=("limiter", "icr"), default="limiter")
+    p.add_argument("--steering", choices=("limiter", "icr"), default="icr",
+                   help="icr: exact ICR inverse (default); limiter: tfs_kin.wheels.SteeringLimiter")
     p.add_argument("--height", type=float, default=66.0, metavar="IN", help="synthetic subject height (inches)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--duration", type=float, default=None, metavar="S", help="follow only the first S seconds")

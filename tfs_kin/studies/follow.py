@@ -58,9 +58,6 @@ PLATFORM_WN_RPS = 4.0
 #: saturation of the platform pose errors used by the steering and the platform servo (m, rad)
 POSE_ERR_SAT_M = 0.3
 POSE_ERR_SAT_RAD = 0.3
-#: innovations of the torso filter below this are never gated out as laser spikes (m): the chest sways
-#: ~50 mm about a smooth course, which a slow filter must not mistake for a stray return (those are 300 mm)
-TORSO_GATE_FLOOR_M = 0.15
 #: alignment deviation beyond which a tick counts as a constraint violation (the encoder watchdog's tolerance)
 ALIGNMENT_TOL_M = 0.005
 
@@ -91,19 +88,17 @@ class FollowConfig:
     steer_gain_per_s: float = 3.0
     #: process noise of the torso-heading filter (rad^2/s^3): small = follow the course, not the gait sway
     heading_process_noise: float = 0.05
-    #: process noise of the torso position filter (m^2/s^3) that sets the platform's station: small = the
-    #: platform follows the subject's mean walking motion (a constant-velocity filter has no lag at constant
-    #: speed) and leaves the gait-frequency sway of the chest to the axes and the standoff tolerance
-    torso_process_noise: float = 5.0
     #: process noise of the joint filter (m^2/s^3)
     joint_process_noise: float = 20.0
     #: 1: the blend also carries the velocity jump between plans (C1 reference); 0: position only (C0)
     blend_velocity: float = 0.0
     sensors: SensorConfig = field(default_factory=SensorConfig)
     bound: bool = True
-    #: "limiter": tfs_kin.wheels.SteeringLimiter every tick; "icr": the exact ICR inverse, steering rate
-    #: limited by the plant's servos only
-    steering: str = "limiter"
+    #: "limiter": tfs_kin.wheels.SteeringLimiter at the controller rate; "icr": the exact ICR inverse, steering
+    #: rate limited by the plant's servos only. Default "icr": with the limiter of this build the steering lags
+    #: the requested twist by 0.3-0.5 s and the pose loop through it oscillates (CMU 16_15 straight walk:
+    #: joint error 2205 mm with the limiter, 73 mm with the ICR inverse; docs/follow.md, "Diagnosis")
+    steering: str = "icr"
 
     def checked(self) -> FollowConfig:
         choice(self.activity, "activity", ACTIVITIES)
@@ -169,7 +164,7 @@ def _icr_flip(icr, twist, current):
 class _Estimators:
     """Joint (3-D) and torso (x, y, yaw) filters fed by the sensor queues."""
 
-    def __init__(self, sc: SensorConfig, heading_q: float = 0.2, joint_q: float = 5.0, torso_q: float = 5.0):
+    def __init__(self, sc: SensorConfig, heading_q: float = 0.2, joint_q: float = 5.0):
         self.joint = KinematicFilter(
             3, order=1, process_noise=joint_q, measurement_noise=max(sc.camera_noise_m, 1e-4), gate_floor=0.05,
             coast_s=0.1,
@@ -177,8 +172,8 @@ class _Estimators:
         )
         stale = sc.laser_latency_s + 1.5 / sc.laser_hz
         self.torso_xy = KinematicFilter(
-            2, order=1, process_noise=torso_q, measurement_noise=max(sc.laser_noise_m, 1e-4), stale_s=stale,
-            gate_sigma=5.0, gate_floor=TORSO_GATE_FLOOR_M,
+            2, order=1, process_noise=5.0, measurement_noise=max(sc.laser_noise_m, 1e-4), stale_s=stale,
+            gate_sigma=5.0,
         )
         #: the heading filter is slower (small process noise): the platform should not copy the torso's
         #: gait-frequency yaw oscillation, only its course
@@ -303,11 +298,8 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     pd_kp, pd_kd = PLATFORM_PD.kp_v_per_m, PLATFORM_PD.kd_v_s_per_m
     pd_scale = np.array([1.0, 1.0, M[2, 2] / M[0, 0]])
     n = plant.n
-    # master -> slave voltage scale: the slave's mass per unit force relative to the master's
-    al_scale = (m_ax[0] * plant.c_axes[1] / (m_ax[1] * plant.c_axes[0]),
-                m_ax[2] * plant.c_axes[3] / (m_ax[3] * plant.c_axes[2]))
 
-    est = _Estimators(sc, cfg.heading_process_noise, cfg.joint_process_noise, cfg.torso_process_noise)
+    est = _Estimators(sc, cfg.heading_process_noise, cfg.joint_process_noise)
     cam_q: list = []  # (t_arrive, t_capture, z)
     las_q: list = []
     ic = il = 0
@@ -447,6 +439,10 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         ax_ref[:2] += ebx
         ax_v[:2] += evx
         np.clip(ax_ref, geo.axis_lo, geo.axis_hi, out=ax_ref)
+        # alignment (seed 8.3, master-slave): the source side (rx, rz) follows the detector side's encoders
+        # (lx, lz), which follow the plan; the image is taken on the detector, so it leads
+        ax_ref[0], ax_v[0] = 0.5 * (ax_ref[0] + ax[1]), 0.5 * (ax_v[0] + nu[4])
+        ax_ref[2], ax_v[2] = 0.5 * (ax_ref[2] + ax[3]), 0.5 * (ax_v[2] + nu[6])
         e_ax = ax_ref - ax
         ua = kp_ax * e_ax + kd_ax * (ax_v - nu[3:])
         # decoupling: the horizontal axes feel the platform's base-x acceleration (seed 8.2, eq 41)
@@ -455,11 +451,6 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             ua += (m_ax * ref_a[3:] + m_couple * axr + plant.b_axes * ax_v) / plant.c_axes
         else:
             ua += m_couple * axr / plant.c_axes
-        # alignment (seed 8.3, master-slave): the detector side (lx, lz) follows the plan; the source side
-        # (rx, rz) gets the master's voltage scaled to its own channel (equal acceleration per volt) plus a PD
-        # on the encoder difference, so both carriages move as one even while the master saturates
-        ua[0] = ua[1] * al_scale[0] + kp_ax[0] * (ax[1] - ax[0]) + kd_ax[0] * (nu[4] - nu[3])
-        ua[2] = ua[3] * al_scale[1] + kp_ax[2] * (ax[3] - ax[2]) + kd_ax[2] * (nu[6] - nu[5])
         # 8. supervisor: may cut the drives (zero voltage, brakes) and the x-ray within this tick
         if supervisor is not None:
             sup_inputs = SafetyInputs(rx_m=float(ax[0]), lx_m=float(ax[1]), rz_m=float(ax[2]), lz_m=float(ax[3]))

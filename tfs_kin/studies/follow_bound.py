@@ -10,7 +10,9 @@ the forces boxed by the amplifier saturation ``|F| <= C u_max``. Each program mi
   acceleration included, travel limited to the soft limits); error ``e_k = (j_k - p_k) . h_k - x_bc - a_k``,
   with the subject kept between the wings (lateral chest offset within ``LATERAL_M``);
 * **joint, image z** -- the vertical axis (gravity compensated, eq 32 saturation) under the joint height;
-* **subject** -- the chest standoff error along the laser line (platform only), lateral offset constrained.
+* **subject** -- the chest standoff error along the laser line (platform only), lateral offset constrained;
+* **heading** -- the platform yaw against the torso heading with the wheels' yaw authority boxed
+  (:func:`_heading_bound`): shows when a turn is faster than any steering of the drives can follow.
 
 Simplifications: one force box per world axis instead of the per-wheel budget (a relaxation), the platform's
 yaw equal to the subject's *course* (the torso heading low-passed at ``COURSE_CUTOFF_HZ``; the heading error
@@ -245,4 +247,38 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
     out["joint_error_x_max_mm"] = bx * 1e3
     out["joint_error_z_max_mm"] = bz * 1e3
     out["joint_error_max_mm"] = max(bx, bz) * 1e3
+    out["heading_error_max_deg"] = math.degrees(_heading_bound(lp_n=N, h=h, M=M, plant=plant, mot=mot, idx=idx,
+                                                                yaw0=float(tor[0, 2]), w0=float(v0[2])))
     return out
+
+
+def _heading_bound(lp_n, h, M, plant, mot, idx, yaw0, w0) -> float:
+    """Smallest max |platform yaw - torso heading| (rad) the wheels' yaw authority allows (perfect preview).
+
+    Relaxed yaw channel ``I w' + b_w w = tau``, ``|tau| <= sum_i F_i r_i``: ``I`` is the yaw inertia about the
+    centre of mass (``M_ww - (M_xw^2 + M_yw^2) / m``, the smallest the platform can show), ``F_i`` each drive's
+    saturated force, ``r_i`` its distance from the centre of mass (the largest lever a wheel force can have),
+    ``b_w = sum_i b_i r_i^2`` the drives' viscous damping seen by a pure rotation. Every real steering is
+    inside this box, so the figure is a lower bound of the heading error of any controller.
+    """
+    m = float(M[0, 0])
+    inertia = float(M[2, 2] - (M[0, 2] ** 2 + M[1, 2] ** 2) / m)
+    com = np.array([-M[1, 2] / m, M[0, 2] / m])  # (x, y) of the centre of mass in base_link
+    r = np.hypot(plant.wheels[:, 0] - com[0], plant.wheels[:, 1] - com[1])
+    f_wheel = plant.c_wheel * max(abs(v) for v in plant.sat_drive)
+    tau_max = float(f_wheel * r.sum())
+    b_w = max(float(plant.b_wheel * (r**2).sum()), 1e-9)
+    Aw, Bw = _zoh(inertia, b_w, h)
+    target = mot.torso[idx, 2]
+    lp = _LP()
+    th, w = lp.var(lp_n + 1), lp.var(lp_n + 1)
+    tau = lp.var(lp_n, -tau_max, tau_max)
+    _dyn(lp, th, w, tau, Aw, Bw)
+    lp.add_eq(np.array([th[0]]), [1.0], [yaw0])
+    lp.add_eq(np.array([w[0]]), [1.0], [w0])
+    t = lp.var(1, 0.0)
+    one = np.ones(lp_n + 1)
+    cols = np.stack([th, np.full(lp_n + 1, t[0])], axis=1)
+    lp.add_ub(cols, np.stack([-one, -one], axis=1), -target)
+    lp.add_ub(cols, np.stack([one, -one], axis=1), target)
+    return float(lp.solve(t)[t[0]])

@@ -76,6 +76,7 @@ class SteeringLimiter:
         max_platform_speed: m/s, speed of the platform origin (base_link) (default
             ``params.LIMITS.platform_speed_mps``).
         max_yaw_rate: rad/s (default ``params.LIMITS.platform_yaw_rate_rps``).
+        drive_off_angle: rad, opt-in (default 0 = off): see the attribute of the same name.
         search_iterations: maximum false-position iterations of the step search per tick.
 
     Attributes:
@@ -98,6 +99,7 @@ class SteeringLimiter:
         search_iterations: int = 8,
         max_platform_speed: float | None = None,
         max_yaw_rate: float | None = None,
+        drive_off_angle: float = 0.0,
     ):
         if not isinstance(solver, IcrSolver):
             raise InputError("SteeringLimiter: solver must be an IcrSolver")
@@ -146,7 +148,9 @@ class SteeringLimiter:
         #: they meet at one ICR and every wheel's velocity along them is within this angle (rad) of the desired
         #: one. Off by default: it removes the start delay of a ramping request, but measured ~0.15 % conflict
         #: ticks on random command sequences (vs ~0.0002 % without); see docs/wheels.md
-        self.drive_off_angle = 0.0
+        self.drive_off_angle = finite_scalar(drive_off_angle, "drive_off_angle", nonnegative=True)
+        if self.drive_off_angle >= _HALF_PI:
+            raise InputError("drive_off_angle must be < pi/2")
         self._inv_dt = 1.0 / self.dt
         self._half_acc_dt = 0.5 * self.max_steer_accel * self.dt
         self._inv_acc_dt = 1.0 / (self.max_steer_accel * self.dt)
@@ -393,6 +397,13 @@ class SteeringLimiter:
             return max(e[1], e[3], 0.0), c, e
 
         best = min((cost(0.0), cost(1.0) if ev[0] <= 0.0 else (_INF, base, ev)), key=lambda r: r[0])
+        if best[0] > 0.0 and max(abs(v) for v in self._s) <= self.max_drive_accel * self.dt:
+            # so slow that one tick can stop every wheel: standstill frees every heading, so the steering can
+            # go on (or brake) within its acceleration while the speeds go to 0
+            zero = (0.0, 0.0, 0.0)
+            e = self._eval(*zero)
+            if e[4] == 0.0 and e[0] <= 0.0 and max(e[1], e[3], 0.0) < best[0]:
+                best = (max(e[1], e[3], 0.0), zero, e)
         lo, hi = 0.0, 1.0
         phi = 0.5 * (math.sqrt(5.0) - 1.0)
         a, b = hi - phi * (hi - lo), lo + phi * (hi - lo)
@@ -692,6 +703,7 @@ class SteeringLimiter:
                 self._stopping = False
         elif best_cos < -sin_h:
             self._stopping = True
+        prev_goals = self._goal
         if self._stopping:
             t = (0.0, 0.0, 0.0)
             self._target_peak = 0.0
@@ -701,6 +713,23 @@ class SteeringLimiter:
             self._target_peak = peak
             self._goal = goals
         base, ev = self._continuation()
+        if (ev[0] > 0.0 or ev[3] > 0.0 or ev[1] > 0.0) and t != (0.0, 0.0, 0.0):
+            # continuing (a pure change of scale after a drive-off) cannot keep wheels that turn with their
+            # goals: the target itself may (its headings moved by the goal rates); the braking envelope then
+            # allows a wheel to turn at its goal's rate
+            et = self._eval(*t)
+            if et[0] <= 0.0 and et[1] <= 0.0 and et[3] <= 0.0 and et[4] > 0.0:
+                ff = 0.0
+                for g, q in zip(goals, prev_goals, strict=True):
+                    if g is not None and q is not None:
+                        d = math.fmod(g - q, _PI)
+                        if d > _HALF_PI:
+                            d -= _PI
+                        elif d < -_HALF_PI:
+                            d += _PI
+                        ff = max(ff, abs(d) * self._inv_dt)
+                if et[2] <= max(ff * self._inv_acc_dt - 1.0, 0.0) + self.envelope_slack:
+                    base, ev = t, et
         if ev[0] > 0.0 or ev[3] > 0.0 or ev[1] > 0.0:
             base, ev = self._resolve_conflict(base, ev)
         budget = (max(ev[1], 0.0), max(ev[2], self._env_budget, 0.0), max(ev[3], 0.0))
