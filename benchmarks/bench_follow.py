@@ -7,7 +7,7 @@ Run: ``.venv/bin/python benchmarks/bench_follow.py [--repeat N]``. Prints median
 * the plant alone (``PlanarPlant.step_unchecked``, 1 kHz) and the peer it is measured against: the same
   straight-line channels as a linear state-space model stepped with ``python-control``'s
   ``input_output_response`` (the SPEC section 12 reference for linear simulations) -- ratio = plant / peer;
-* the feasibility bound (three HiGHS LPs).
+* the feasibility bound (four HiGHS LPs: joint x, joint z, subject, heading).
 """
 
 from __future__ import annotations

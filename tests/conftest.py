@@ -8,6 +8,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# Property tests are deterministic: the same examples on every run (CI reruns are bit-identical).
+settings.register_profile("tfs-kin", derandomize=True, print_blob=True)
+settings.load_profile("tfs-kin")
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SHARED_MOTION = REPO_ROOT.parent / "shared" / "data" / "motion"

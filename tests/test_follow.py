@@ -36,7 +36,7 @@ def test_result_has_the_schema_and_every_metric(gait_run, tmp_path):
 
 def test_bound_is_below_what_the_loop_achieves(gait_run):
     m = gait_run.result.metrics
-    for k in ("joint_error_x_max_mm", "joint_error_z_max_mm", "subject_error_max_mm"):
+    for k in ("joint_error_x_max_mm", "joint_error_z_max_mm", "subject_error_max_mm", "heading_error_max_deg"):
         assert 0.0 <= m[f"bound_{k}"] <= m[k] + 1e-6, k
 
 

@@ -143,7 +143,8 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
     ``mot``: :class:`~tfs_kin.studies.follow_motion.SubjectMotion` (perfect preview), ``plant``:
     :class:`tfs_kin.plant.PlanarPlant` (channels, masses, travel), ``geo``:
     :class:`~tfs_kin.studies.follow_control.StationGeometry`. Returns ``joint_error_max_mm``,
-    ``joint_error_x_max_mm``, ``joint_error_z_max_mm``, ``subject_error_max_mm`` (all lower bounds),
+    ``joint_error_x_max_mm``, ``joint_error_z_max_mm``, ``subject_error_max_mm``, ``heading_error_max_deg`` (all
+    lower bounds),
     ``lateral_excess_mm`` (how far the chest must leave the +-LATERAL_M corridor at best; 0 when it can stay) and
     ``step_s``. Raises :class:`~tfs_kin.errors.InfeasibleError` if HiGHS fails.
     """
@@ -247,8 +248,10 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
     out["joint_error_x_max_mm"] = bx * 1e3
     out["joint_error_z_max_mm"] = bz * 1e3
     out["joint_error_max_mm"] = max(bx, bz) * 1e3
+    # the loop's own initial yaw and yaw rate: the raw torso heading and its 0.2 s slope (follow.run_follow)
+    w0 = float(mot.torso[h0, 2] - mot.torso[0, 2]) / (h0 * dt)
     out["heading_error_max_deg"] = math.degrees(_heading_bound(lp_n=N, h=h, M=M, plant=plant, mot=mot, idx=idx,
-                                                                yaw0=float(tor[0, 2]), w0=float(v0[2])))
+                                                                yaw0=float(mot.torso[0, 2]), w0=w0))
     return out
 
 
@@ -258,8 +261,9 @@ def _heading_bound(lp_n, h, M, plant, mot, idx, yaw0, w0) -> float:
     Relaxed yaw channel ``I w' + b_w w = tau``, ``|tau| <= sum_i F_i r_i``: ``I`` is the yaw inertia about the
     centre of mass (``M_ww - (M_xw^2 + M_yw^2) / m``, the smallest the platform can show), ``F_i`` each drive's
     saturated force, ``r_i`` its distance from the centre of mass (the largest lever a wheel force can have),
-    ``b_w = sum_i b_i r_i^2`` the drives' viscous damping seen by a pure rotation. Every real steering is
-    inside this box, so the figure is a lower bound of the heading error of any controller.
+    and no damping (``b_w`` -> 0: friction only slows a turn). Every steering of the real drives is inside
+    this box, so the figure is a lower bound of the heading error of any controller (for the mass matrix at
+    the plant's present axis positions).
     """
     m = float(M[0, 0])
     inertia = float(M[2, 2] - (M[0, 2] ** 2 + M[1, 2] ** 2) / m)
@@ -267,7 +271,7 @@ def _heading_bound(lp_n, h, M, plant, mot, idx, yaw0, w0) -> float:
     r = np.hypot(plant.wheels[:, 0] - com[0], plant.wheels[:, 1] - com[1])
     f_wheel = plant.c_wheel * max(abs(v) for v in plant.sat_drive)
     tau_max = float(f_wheel * r.sum())
-    b_w = max(float(plant.b_wheel * (r**2).sum()), 1e-9)
+    b_w = 1e-6 * inertia  # ~0: the exact ZOH below needs b > 0
     Aw, Bw = _zoh(inertia, b_w, h)
     target = mot.torso[idx, 2]
     lp = _LP()

@@ -28,7 +28,8 @@ def _v_coeffs(theta: float) -> tuple[float, float]:
     if abs(theta) < _SMALL:
         t2 = theta * theta
         return 1.0 - t2 / 6.0, theta / 2.0 - theta * t2 / 24.0
-    return math.sin(theta) / theta, (1.0 - math.cos(theta)) / theta
+    h = math.sin(0.5 * theta)
+    return math.sin(theta) / theta, 2.0 * h * h / theta  # 1 - cos = 2 sin^2(theta/2): no cancellation
 
 
 def exp_se2(dx: float, dy: float, dtheta: float) -> tuple[float, float, float]:
