@@ -24,14 +24,23 @@ from ..validation import finite_array, finite_scalar
 _TWO_PI = 2.0 * math.pi
 
 
+#: sanity bound on twist components (m/s, rad/s): far beyond any platform, so larger values are unit errors
+#: (and would overflow the wheel-velocity sums)
+MAX_TWIST = 1.0e6
+
+
 def wrap_angle(a):
-    """Angle(s) wrapped to (-pi, pi] (rad); floats or arrays."""
+    """Angle(s) wrapped to (-pi, pi] (rad); floats or arrays. NaN/inf raise InputError."""
     if isinstance(a, float):
+        if not math.isfinite(a):
+            raise InputError(f"angle must be finite, got {a}")
         w = math.fmod(a + math.pi, _TWO_PI)
         if w <= 0.0:
             w += _TWO_PI
         return w - math.pi
     arr = np.asarray(a, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise InputError("angles must be finite")
     w = np.mod(arr + np.pi, _TWO_PI)
     w = np.where(w <= 0.0, w + _TWO_PI, w)
     return w - np.pi
@@ -178,6 +187,8 @@ class IcrSolver:
         tw = self.to_origin(twist, about)
         if tw.ndim == 1:
             return self._inverse_one(tuple(float(v) for v in tw), prev_a, prev_h)
+        if tw.size and np.max(np.abs(tw)) > MAX_TWIST:
+            raise InputError(f"twists: a component is beyond {MAX_TWIST:g} m/s or rad/s (wrong units?)")
         vx, vy, wz = tw[:, 0:1], tw[:, 1:2], tw[:, 2:3]
         ux = vx - wz * self._y
         uy = vy + wz * self._x
@@ -212,6 +223,8 @@ class IcrSolver:
             raise InputError(f"twist: expected three numbers, got {twist!r}") from None
         if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(wz)):
             raise InputError("twist: contains NaN or infinite values")
+        if abs(vx) > MAX_TWIST or abs(vy) > MAX_TWIST or abs(wz) > MAX_TWIST:
+            raise InputError(f"twist {twist!r}: beyond {MAX_TWIST:g} m/s or rad/s (wrong units?)")
         n = self.n
         angles = np.empty(n)
         speeds = np.empty(n)

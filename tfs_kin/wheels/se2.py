@@ -32,9 +32,15 @@ def _v_coeffs(theta: float) -> tuple[float, float]:
     return math.sin(theta) / theta, 2.0 * h * h / theta  # 1 - cos = 2 sin^2(theta/2): no cancellation
 
 
+def _finite3(a: float, b: float, c: float, name: str) -> None:
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+        raise InputError(f"{name}: NaN or infinite value in ({a}, {b}, {c})")
+
+
 def exp_se2(dx: float, dy: float, dtheta: float) -> tuple[float, float, float]:
     """SE(2) exponential of the integrated twist ``(vx t, vy t, wz t)``: the pose ``(x, y, theta)`` reached from
     the identity by moving with that constant body twist for time ``t`` (m, m, rad)."""
+    _finite3(dx, dy, dtheta, "exp_se2")
     s, c = _v_coeffs(dtheta)
     return s * dx - c * dy, c * dx + s * dy, dtheta
 
@@ -42,6 +48,7 @@ def exp_se2(dx: float, dy: float, dtheta: float) -> tuple[float, float, float]:
 def log_se2(x: float, y: float, theta: float) -> tuple[float, float, float]:
     """SE(2) logarithm: the integrated twist ``(vx t, vy t, wz t)`` whose exponential is the pose
     ``(x, y, theta)``; ``theta`` is taken in (-pi, pi]."""
+    _finite3(x, y, theta, "log_se2")
     theta = math.atan2(math.sin(theta), math.cos(theta))
     s, c = _v_coeffs(theta)
     det = s * s + c * c  # det V(theta) > 0 for |theta| <= pi
@@ -50,7 +57,11 @@ def log_se2(x: float, y: float, theta: float) -> tuple[float, float, float]:
 
 def compose(pose: tuple[float, float, float], delta: tuple[float, float, float]) -> tuple[float, float, float]:
     """Pose composition ``pose * delta`` (delta expressed in the frame of ``pose``); theta wrapped to (-pi, pi]."""
+    if len(pose) != 3 or len(delta) != 3:
+        raise InputError(f"compose: poses are (x, y, theta), got lengths {len(pose)} and {len(delta)}")
     x, y, th = pose
+    _finite3(x, y, th, "compose pose")
+    _finite3(delta[0], delta[1], delta[2], "compose delta")
     ct, st = math.cos(th), math.sin(th)
     t = th + delta[2]
     return x + ct * delta[0] - st * delta[1], y + st * delta[0] + ct * delta[1], math.atan2(math.sin(t), math.cos(t))
