@@ -85,6 +85,8 @@ class TargetPredictor:
         """(position (dim,), velocity (dim,)) at time ``t`` (s) from the fitted line (see module doc)."""
         if self._n == 0:
             raise InputError("TargetPredictor: predict() before the first sample")
+        if not math.isfinite(t):
+            raise InputError(f"TargetPredictor.predict: time must be finite, got {t}")
         horizon = t - self.last_time
         if horizon > self.max_extrapolation_s:
             t_hold = self.last_time + self.max_extrapolation_s

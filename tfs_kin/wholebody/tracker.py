@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InputError
+from ..errors import InputError, ModelError
 from ..params import GEOMETRY, LIMITS, WHEEL, AxisLimits
 from ..validation import finite_scalar
 from .constraints import Alignment, AxisBoxLimits, PlatformLimits, Steering
@@ -129,6 +129,8 @@ class WholeBodyTracker:
         drive_channel=None,
     ):
         self.dt = finite_scalar(dt, "dt", positive=True)
+        if getattr(tfs, "kind", None) != "tfs" or not hasattr(tfs, "model"):
+            raise ModelError(f"WholeBodyTracker: expected a TFS Robot from tfs_kin.load_tfs(), got {tfs!r}")
         self.robot = tfs
         self.model = tfs.model
         self.data = self.model.createData()
