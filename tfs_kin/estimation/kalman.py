@@ -156,7 +156,15 @@ class KinematicFilter:
             return True
         h = t_capture - self.t
         if h < 0.0:
+            # out of order: either a late frame, or the filter's own time was poisoned by a frame stamped in the
+            # future (clock jump). Consecutive ones count like gated samples, so the filter restarts on the
+            # newest genuine data after ``reinit_after`` of them instead of rejecting everything forever.
             self.rejected += 1
+            self.rejected_in_row += 1
+            if self.rejected_in_row >= self.reinit_after:
+                self._init(t_capture, z)
+                self.accepted += 1
+                return True
             return False
         F = transition(h, self.order)
         x_pred = self.x @ F.T
@@ -188,6 +196,8 @@ class KinematicFilter:
         """
         if self.t is None:
             raise InputError("KinematicFilter.predict: no sample accepted yet")
+        if not math.isfinite(float(t)):
+            raise InputError(f"KinematicFilter.predict: time must be finite, got {t}")
         h = float(t) - self.t
         x = self.x
         if self.coast_s is not None and h > self.stale_s:
