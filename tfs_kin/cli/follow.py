@@ -18,7 +18,7 @@ def register(subparsers) -> None:
     p.add_argument("--joint", choices=("knee", "hip", "ankle"), default="knee")
     p.add_argument("--side", choices=("left", "right"), default="left")
     p.add_argument("--variant", choices=VARIANTS, default="2miwd")
-    p.add_argument("--controller", choices=CONTROLLERS, default="wholebody")
+    p.add_argument("--controller", choices=CONTROLLERS, default="preview")
     p.add_argument("--params", choices=("identified", "walk-calibrated"), default="walk-calibrated")
     p.add_argument("--steering", choices=("limiter", "icr"), default="icr",
                    help="icr: exact ICR inverse (default); limiter: tfs_kin.wheels.SteeringLimiter")

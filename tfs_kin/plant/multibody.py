@@ -153,10 +153,18 @@ class PlanarPlant:
         key = self.steer.tobytes()
         if key == self._basis_key:
             return self._N
+        self._N, self._A = self.null_basis(self.steer)
+        self._basis_key = key
+        return self._N
+
+    def null_basis(self, steer) -> tuple[np.ndarray, np.ndarray]:
+        """``(N, A)`` for steer angles ``steer`` (n, rad): the admissible platform twists N (3, k) and the
+        lateral no-slip rows A (n, 3), ``A N = 0`` (module doc). Pure: the plant's state is not changed."""
+        steer = np.asarray(steer, dtype=float)
         if self.n == 2:  # two wheels: the admissible twist is the cross product of the two constraint rows
             (x0, y0), (x1, y1) = self._xy
-            c0, s0 = math.cos(self.steer[0]), math.sin(self.steer[0])
-            c1, s1 = math.cos(self.steer[1]), math.sin(self.steer[1])
+            c0, s0 = math.cos(steer[0]), math.sin(steer[0])
+            c1, s1 = math.cos(steer[1]), math.sin(steer[1])
             a0, a1 = (-s0, c0, s0 * y0 + c0 * x0), (-s1, c1, s1 * y1 + c1 * x1)
             nx = a0[1] * a1[2] - a0[2] * a1[1]
             ny = a0[2] * a1[0] - a0[0] * a1[2]
@@ -164,20 +172,27 @@ class PlanarPlant:
             nn = math.sqrt(nx * nx + ny * ny + nz * nz)
             na = math.sqrt(sum(v * v for v in a0) * sum(v * v for v in a1))
             if nn > PARALLEL_TOL * na:
-                self._N = np.array([[nx / nn], [ny / nn], [nz / nn]])
-                self._A = np.array([a0, a1])
-                self._basis_key = key
-                return self._N
-        c, s = np.cos(self.steer), np.sin(self.steer)
+                return np.array([[nx / nn], [ny / nn], [nz / nn]]), np.array([a0, a1])
+        c, s = np.cos(steer), np.sin(steer)
         x, y = self.wheels[:, 0], self.wheels[:, 1]
         A = np.stack([-s, c, s * y + c * x], axis=1)
         _, sv, vt = np.linalg.svd(A)
         rank = int(np.count_nonzero(sv > PARALLEL_TOL * sv[0]))
         k = 3 - min(rank, 2)
-        self._N = vt[3 - k :].T.copy()
-        self._A = A
-        self._basis_key = key
-        return self._N
+        return vt[3 - k :].T.copy(), A
+
+    def reprojection_jump(self, steer) -> np.ndarray:
+        """Velocity change (7,) that steering to ``steer`` (n, rad) at once would cause: ``P' nu - nu`` with P'
+        the mass-metric projector on the twists the new angles admit (the lateral tyre impulse, module doc).
+        Lets a controller keep the steering from producing impulses its servos cannot absorb."""
+        N, _ = self.null_basis(steer)
+        M = self._M if self._M is not None else self._mass() + np.diag(self.armature)
+        k = N.shape[1]
+        T = np.zeros((7, k + 4))
+        T[:3, :k] = N
+        T[3:, k:] = np.eye(4)
+        TtM = T.T @ M
+        return T @ np.linalg.solve(TtM @ T, TtM @ self.nu) - self.nu
 
     # -------------------------------------------------------------------------------------------------
     def wheel_speeds(self, nu=None) -> np.ndarray:

@@ -23,10 +23,11 @@ One way for data to flow, one tick at a time (1 kHz by default):
    of a critically damped error response (feed-forward of the reference acceleration and of the damping) and
    pushes it along the twists the present steer angles admit with the least wheel force; the axes get a PD with
    the seed's gains (eqs 27, 38) plus feed-forward, decoupling of the platform acceleration (eq 41), the
-   platform's own tracking error, and master-slave alignment of the source side to the detector side (8.3);
+   platform's own tracking error; each source/detector pair is commanded by one law (:mod:`.follow_axes`:
+   common and differential mode, equal saturation scaling, one travel) so that the pair stays aligned;
    every voltage is saturated. ``controller="pd"`` drops all feed-forward (the seed's PD, eq 19, per platform
    DOF);
-8. **supervisor** (optional, e.g. :class:`tfs_kin.safety.Supervisor`): called every tick with the encoder
+8. **supervisor** (always; default :class:`tfs_kin.safety.Supervisor`, armed auto): called every tick with the encoder
    readings; when it disables the drives the same tick's voltages are zero and the brakes hold;
 9. **metrics** (SPEC section 9) and the **feasibility bound** (:mod:`.follow_bound`) -> :class:`StudyResult`.
 """
@@ -45,6 +46,7 @@ from ..estimation import KinematicFilter
 from ..params import HORIZONTAL_PD, LIMITS, PLATFORM_PD, VERTICAL_PD
 from ..report import StudyResult
 from ..validation import choice, finite_scalar
+from .follow_axes import AxisPairServo
 from .follow_control import CONTROLLERS, StationController, StationGeometry, WholeBodyController
 from .follow_motion import JOINTS, SIDES, SubjectMotion, subject_motion
 from .follow_sensors import SensorConfig, SensorStreams
@@ -60,6 +62,14 @@ POSE_ERR_SAT_M = 0.3
 POSE_ERR_SAT_RAD = 0.3
 #: alignment deviation beyond which a tick counts as a constraint violation (the encoder watchdog's tolerance)
 ALIGNMENT_TOL_M = 0.005
+#: the axes' reference stays this far inside the soft limits (LIMITS.soft_limit_margin_m from the end stops),
+#: so that the servo's overshoot cannot trip the supervisor's soft-limit interlock (assumption: 10 mm)
+AXIS_REF_MARGIN_M = 0.01
+#: largest change of an axis pair's differential velocity that one tick's steer step may cause through the
+#: lateral tyre impulse, per second (m/s^2): well inside what the alignment law can absorb (two horizontal
+#: axes: ~46 m/s^2 differential at 10 V). Near the 2-MIWD singular steering (both wheels across the
+#: centreline) a free steer step kicks the carriages apart by up to 1.4 m/s in one tick (docs/follow.md)
+STEER_IMPULSE_ACCEL_MPS2 = 5.0
 
 
 @dataclass(frozen=True)
@@ -71,7 +81,9 @@ class FollowConfig:
     joint: str = "knee"
     side: str = "left"
     variant: str = "2miwd"
-    controller: str = "wholebody"
+    #: "preview" (default: the planned motion known in advance, best on every measured motion, docs/follow.md),
+    #: or the causal "wholebody", "station", "pd"
+    controller: str = "preview"
     params: str = "walk-calibrated"
     height_in: float = 66.0
     seed: int = 0
@@ -210,8 +222,9 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
 
     ``recording``: a :class:`tfs_kin.motion.Recording` to follow instead of loading ``cfg.data`` / the synthetic
     activity. ``supervisor``: an object with ``step(t_s, inputs) -> outputs`` (``outputs.drives_enabled``,
-    ``.brakes_engaged``, ``.xray_on``) and ``event_dicts()``, e.g. :class:`tfs_kin.safety.Supervisor`; default
-    none (permissive). ``inject``: faults ``[(fault, t_s), ...]`` or ``"fault@t"`` strings, given to a default
+    ``.brakes_engaged``, ``.xray_on``) and ``event_dicts()``, e.g. :class:`tfs_kin.safety.Supervisor`; default: a
+    :class:`tfs_kin.safety.Supervisor` armed auto with the x-ray enabled (every run is supervised).
+    ``inject``: faults ``[(fault, t_s), ...]`` or ``"fault@t"`` strings, given to that default
     :class:`tfs_kin.safety.Supervisor` when no supervisor is passed. ``progress``: callable(fraction) or None.
     Returns a :class:`FollowRun`; typed errors (:mod:`tfs_kin.errors`) on bad input.
     """
@@ -258,11 +271,19 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             ctrl = WholeBodyController(robot, period * dt, cfg.lookahead_s)
         except (ModelError, ImportError):
             ctrl, controller_used = StationController(geo, cfg.lookahead_s, True), "station"
+    elif cfg.controller == "preview":
+        from .follow_preview import PreviewController
+
+        ctrl = PreviewController(mot, plant, geo, AXIS_REF_MARGIN_M + 1e-3)
+        ctrl.dt_s = dt
     elif cfg.controller == "station":
         ctrl = StationController(geo, cfg.lookahead_s, True)
     else:
         ctrl = StationController(geo, 0.0, False)
     feedforward = cfg.controller != "pd"
+    pre_P = pre_V = pre_A = None
+    if controller_used == "preview":
+        pre_P, pre_V, pre_A = ctrl.P, ctrl.V, ctrl.A
     L = LIMITS
     vmax = [L.platform_speed_mps] * 2 + [L.platform_yaw_rate_rps]
     vmax += [L.horizontal_speed_mps] * 2 + [L.vertical_speed_mps] * 2
@@ -290,7 +311,6 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     kd_ax = np.array([HORIZONTAL_PD.kd_v_s_per_m] * 2 + [VERTICAL_PD.kd_v_s_per_m] * 2)
     M = plant._mass() + np.diag(plant.armature)
     m_ax = np.diag(M)[3:].copy()
-    m_couple = M[0, 3:].copy()  # platform-x coupling of each axis (the horizontal axes' masses)
     M_pp = M[:3, :3].copy()
     # platform servo gains (feed-forward controllers): critically damped, natural frequency PLATFORM_WN_RPS
     kp_pl, kv_pl = PLATFORM_WN_RPS**2, 2.0 * PLATFORM_WN_RPS
@@ -298,6 +318,12 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     pd_kp, pd_kd = PLATFORM_PD.kp_v_per_m, PLATFORM_PD.kd_v_s_per_m
     pd_scale = np.array([1.0, 1.0, M[2, 2] / M[0, 0]])
     n = plant.n
+    axis_servo = AxisPairServo(m_ax, M[3:, :3], plant.c_axes, plant.b_axes, plant.sat_lo, plant.sat_hi,
+                               geo.axis_lo + AXIS_REF_MARGIN_M, geo.axis_hi - AXIS_REF_MARGIN_M, kp_ax, kd_ax)
+
+    steer_step = plant.max_steer_rate * dt
+    jump_max = STEER_IMPULSE_ACCEL_MPS2 * dt
+    steer_slowed = 0
 
     est = _Estimators(sc, cfg.heading_process_noise, cfg.joint_process_noise)
     cam_q: list = []  # (t_arrive, t_capture, z)
@@ -377,9 +403,15 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             t_plan, tau = t, 0.0
             ctrl_ticks += 1
         bp, bv, ba = blend.update([0.0] * 7)
-        ref_p = plan_p + plan_v * (tau + dt) + np.array(bp)
-        ref_v = plan_v + np.array(bv)
-        ref_a = np.array(ba)
+        if pre_P is None:
+            ref_p = plan_p + plan_v * (tau + dt) + np.array(bp)
+            ref_v = plan_v + np.array(bv)
+            ref_a = np.array(ba)
+        else:  # preview: the plan on every tick (end of the tick), with its acceleration fed forward
+            k1 = min(k + 1, K - 1)
+            ref_p = pre_P[k1] + np.array(bp)
+            ref_v = pre_V[k1] + np.array(bv)
+            ref_a = pre_A[k1] + np.array(ba)
         # 6. platform twist: reference + pose feedback, in the base frame, through the steering limiter
         ex, ey = ref_p[0] - q[0], ref_p[1] - q[1]
         eth = (ref_p[2] - yaw + math.pi) % (2.0 * math.pi) - math.pi
@@ -438,19 +470,10 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         ax_v = ref_v[3:].copy()
         ax_ref[:2] += ebx
         ax_v[:2] += evx
-        np.clip(ax_ref, geo.axis_lo, geo.axis_hi, out=ax_ref)
-        # alignment (seed 8.3, master-slave): the source side (rx, rz) follows the detector side's encoders
-        # (lx, lz), which follow the plan; the image is taken on the detector, so it leads
-        ax_ref[0], ax_v[0] = 0.5 * (ax_ref[0] + ax[1]), 0.5 * (ax_v[0] + nu[4])
-        ax_ref[2], ax_v[2] = 0.5 * (ax_ref[2] + ax[3]), 0.5 * (ax_v[2] + nu[6])
-        e_ax = ax_ref - ax
-        ua = kp_ax * e_ax + kd_ax * (ax_v - nu[3:])
-        # decoupling: the horizontal axes feel the platform's base-x acceleration (seed 8.2, eq 41)
-        axr = c * ref_a[0] + s * ref_a[1]
-        if feedforward:
-            ua += (m_ax * ref_a[3:] + m_couple * axr + plant.b_axes * ax_v) / plant.c_axes
-        else:
-            ua += m_couple * axr / plant.c_axes
+        # one law per axis pair (follow_axes: common + differential mode, equal saturation scaling, one
+        # travel): the alignment invariant; decoupling of the platform's acceleration (eq 41, with its yaw)
+        a3p = np.array([c * ref_a[0] + s * ref_a[1], -s * ref_a[0] + c * ref_a[1], ref_a[2]])
+        ua = axis_servo.voltages(ax_ref, ax_v, ref_a[3:], a3p, ax, nu[3:], feedforward)
         # 8. supervisor: may cut the drives (zero voltage, brakes) and the x-ray within this tick
         if supervisor is not None:
             sup_inputs = SafetyInputs(rx_m=float(ax[0]), lx_m=float(ax[1]), rz_m=float(ax[2]), lz_m=float(ax[3]))
@@ -462,7 +485,19 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
                 ua = np.zeros(4)
                 plant.brake(bool(out.brakes_engaged))
         S_drives[k] = drives_on
-        step_plant(ud, ua, angles)
+        # steering slowed where it would kick the axes apart: the lateral tyre impulse of this tick's steer
+        # step may change the pairs' differential velocity by at most STEER_IMPULSE_ACCEL_MPS2 * dt
+        cmd = angles
+        dst = (angles - plant.steer + math.pi) % (2.0 * math.pi) - math.pi
+        np.clip(dst, -steer_step, steer_step, out=dst)
+        if np.any(dst != 0.0):
+            cand = plant.steer + dst
+            jmp = plant.reprojection_jump(cand)
+            dvd = max(abs(jmp[3] - jmp[4]), abs(jmp[5] - jmp[6]))
+            cmd = cand if dvd <= jump_max else plant.steer + dst * (jump_max / dvd)
+            if dvd > jump_max:
+                steer_slowed += 1
+        step_plant(ud, ua, cmd)
         # 9. record
         S_pose[k] = plant.q[0], plant.q[1], math.atan2(plant.q[3], plant.q[2])
         S_axes[k] = plant.q[plant.iq_axes]
@@ -494,6 +529,8 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     metrics = follow_metrics(series, mot, plant, geo, limiter)
     metrics["controller_ticks"] = ctrl_ticks
     metrics["steering_fallback_ticks"] = fallback_ticks
+    #: ticks on which the steering was slowed to keep the tyre impulse within STEER_IMPULSE_ACCEL_MPS2
+    metrics["steering_impulse_limited_ticks"] = steer_slowed
     #: simulated time / wall time of the closed loop alone (the JSON timing counts the whole run: motion
     #: generation, loop, metrics and the bound's LPs)
     metrics["loop_realtime_factor"] = mot.duration_s / loop_wall if loop_wall > 0 else None
@@ -514,7 +551,9 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
 
 
 def _make_supervisor(supervisor, inject):
-    if supervisor is not None or not inject:
+    """The supervisor every run goes through (issue 10): the one passed, else the default
+    :class:`tfs_kin.safety.Supervisor` (armed auto, x-ray enabled) with the ``inject`` faults, if any."""
+    if supervisor is not None:
         return supervisor
     from ..safety import supervisor as sup_mod
     from ..safety.faults import FaultInjector, Injection, parse_inject

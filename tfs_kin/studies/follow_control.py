@@ -8,6 +8,8 @@ Ruckig (see :mod:`tfs_kin.studies.follow`).
 * ``wholebody`` -- :class:`tfs_kin.wholebody.WholeBodyTracker` (QP) stepped from the present reference;
 * ``station``  -- kinematic station keeping: the platform pose that puts the chest at the nominal standoff in
   front of the laser, the axes under the joint, both evaluated at the predicted time (feed-forward);
+* ``preview``  -- the planned motion known in advance: the feasibility-bound LP's optimal trajectories
+  (:mod:`tfs_kin.studies.follow_preview`) as the reference;
 * ``pd``       -- the seed's per-channel PD baseline: station targets from the latest estimate, no prediction
   and no feed-forward velocity (the inner servos then act as the seed's PD loops with decoupling).
 """
@@ -22,7 +24,7 @@ import pinocchio as pin
 from ..errors import ModelError
 from ..params import GEOMETRY, LIMITS
 
-CONTROLLERS = ("wholebody", "station", "pd")
+CONTROLLERS = ("preview", "wholebody", "station", "pd")
 
 
 class StationGeometry:

@@ -1,0 +1,59 @@
+"""Preview controller: the feasibility-bound LP as the planner, tracked in the same closed loop."""
+
+import numpy as np
+import pytest
+
+import tfs_kin as tk
+from tfs_kin.params import LIMITS
+from tfs_kin.plant import PlanarPlant
+from tfs_kin.studies.follow import FollowConfig, load_motion, run_follow
+from tfs_kin.studies.follow_bound import feasibility_bound
+from tfs_kin.studies.follow_control import StationGeometry
+from tfs_kin.studies.follow_motion import subject_motion
+from tfs_kin.studies.follow_preview import PLAN_SPEED_SHARE, PreviewController, preview_plan
+
+CMU_WALK = "cmu-mocap-retargeted-snu-gengine/16_15_walk.bvh"
+
+
+@pytest.fixture(scope="module")
+def setup():
+    cfg = FollowConfig(activity="step-up", duration_s=2.0)
+    mot = subject_motion(load_motion(cfg), cfg.joint, cfg.side, cfg.dt, cfg.duration_s)
+    robot = tk.load_tfs("2miwd")
+    return mot, PlanarPlant(robot, dt=cfg.dt), StationGeometry(robot)
+
+
+def test_plan_respects_travel_speed_and_is_not_better_than_the_bound(setup):
+    mot, plant, geo = setup
+    margin = 0.011
+    pl = preview_plan(mot, plant, geo, margin_m=margin)
+    assert np.all(pl["a"] >= geo.axis_lo[1] + margin - 1e-7) and np.all(pl["a"] <= geo.axis_hi[1] - margin + 1e-7)
+    assert np.all(pl["z"] >= geo.axis_lo[3] + margin - 1e-7) and np.all(pl["z"] <= geo.axis_hi[3] - margin + 1e-7)
+    assert np.hypot(pl["vx"], pl["vy"]).max() <= 1.09 * PLAN_SPEED_SHARE * LIMITS.platform_speed_mps
+    b = feasibility_bound(mot, plant, geo)
+    # the bound is the optimum with all the force and travel; the plan keeps headroom, so it cannot beat it
+    assert pl["joint_x_mm"] >= b["joint_error_x_max_mm"] - 1e-3
+    assert pl["joint_z_mm"] >= b["joint_error_z_max_mm"] - 1e-3
+
+
+def test_reference_tables_are_consistent(setup):
+    mot, plant, geo = setup
+    c = PreviewController(mot, plant, geo)
+    dt = float(mot.t[1] - mot.t[0])
+    assert c.P.shape == (mot.t.size, 7)
+    np.testing.assert_array_equal(c.P[:, 3], c.P[:, 4])  # one reference per axis pair
+    np.testing.assert_array_equal(c.P[:, 5], c.P[:, 6])
+    # velocity is the derivative of the position (central differences, C2 splines)
+    dp = (c.P[2:] - c.P[:-2]) / (2 * dt)
+    assert np.abs(dp - c.V[1:-1]).max() < 1e-3
+
+
+def test_preview_beats_the_causal_loop_on_a_recorded_walk(shared_motion):
+    kw = dict(data=str(shared_motion / CMU_WALK), duration_s=2.5, bound=False)
+    pre = run_follow(FollowConfig(controller="preview", **kw))
+    sta = run_follow(FollowConfig(controller="station", **kw))
+    mp, ms = pre.result.metrics, sta.result.metrics
+    assert pre.result.inputs["controller_used"] == "preview"
+    assert mp["joint_error_max_mm"] < ms["joint_error_max_mm"]
+    assert mp["alignment_dev_max_mm"] <= 0.5 and pre.result.events == []
+    assert np.all(np.abs(pre.series["u_drive"]) <= 10.0 + 1e-9)
