@@ -45,7 +45,8 @@ def main() -> None:
 
     rec = tk.motion.synthetic("curvilinear-walk")
     print(f"follow loop, {args.seconds:g} s of synthetic curvilinear walk at 1 kHz, median of {args.repeat}:")
-    for ctrl, steering in (("wholebody", "limiter"), ("station", "limiter"), ("station", "icr"), ("pd", "icr")):
+    for ctrl, steering in (("preview", "icr"), ("wholebody", "limiter"), ("station", "limiter"), ("station", "icr"),
+                           ("pd", "icr")):
         cfg = FollowConfig(controller=ctrl, steering=steering, duration_s=args.seconds, bound=False)
         walls = []
         for _ in range(args.repeat):

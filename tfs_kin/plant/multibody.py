@@ -129,6 +129,7 @@ class PlanarPlant:
         self.u_drive = np.zeros(self.n)
         self.u_axes = np.zeros(4)
         self.slip = 0.0
+        self.bias = np.zeros(7)
         self.t = 0.0
         self._basis_key = None
         self._red_key = None
@@ -291,6 +292,7 @@ class PlanarPlant:
         vfull = self._vfull
         vfull[self.iv] = nu
         h = pin.nonLinearEffects(self.model, self.data, self.q, vfull)[self.iv]
+        self.bias = h  # Coriolis/centrifugal forces of this step (7,), N / N m: for controllers' compensation
         nu = nu + self._Gc @ (W.T @ f - h[:3]) + self._Ga @ (tau_ax - h[3:])
         # end stops: an axis that would leave its travel is stopped by an inelastic impulse between the
         # carriage and the platform (mass-metric projection with that axis locked: momentum is conserved)

@@ -70,6 +70,15 @@ AXIS_REF_MARGIN_M = 0.01
 #: axes: ~46 m/s^2 differential at 10 V). Near the 2-MIWD singular steering (both wheels across the
 #: centreline) a free steer step kicks the carriages apart by up to 1.4 m/s in one tick (docs/follow.md)
 STEER_IMPULSE_ACCEL_MPS2 = 5.0
+#: longest the steering is held where even a shortened step would carry the whole impulse (s; assumption)
+STEER_HOLD_MAX_S = 0.2
+#: a shortened steer step that would still change a pair's differential velocity by more than this (m/s) is
+#: held back: the alignment law absorbs 0.05 m/s with a ~0.1 mm gap (w_d = 200 rad/s), a 1 m/s kick is not
+STEER_HOLD_JUMP_MPS = 0.05
+#: compensate the axes' Coriolis/centrifugal forces (the plant's last bias) in the axis servo. Off: measured
+#: on the Camargo U-turn it removed the station controller's soft-limit trip at ~8 s but made the whole-body
+#: and station runs trip the misalignment interlock at 1.6 s / 2.2 s (cause not found yet)
+BIAS_COMPENSATION = False
 
 
 @dataclass(frozen=True)
@@ -323,7 +332,8 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
 
     steer_step = plant.max_steer_rate * dt
     jump_max = STEER_IMPULSE_ACCEL_MPS2 * dt
-    steer_slowed = 0
+    steer_slowed = steer_held = held = 0
+    hold_max = int(round(STEER_HOLD_MAX_S / dt))
 
     est = _Estimators(sc, cfg.heading_process_noise, cfg.joint_process_noise)
     cam_q: list = []  # (t_arrive, t_capture, z)
@@ -473,7 +483,8 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         # one law per axis pair (follow_axes: common + differential mode, equal saturation scaling, one
         # travel): the alignment invariant; decoupling of the platform's acceleration (eq 41, with its yaw)
         a3p = np.array([c * ref_a[0] + s * ref_a[1], -s * ref_a[0] + c * ref_a[1], ref_a[2]])
-        ua = axis_servo.voltages(ax_ref, ax_v, ref_a[3:], a3p, ax, nu[3:], feedforward)
+        bias_ax = plant.bias[3:] if BIAS_COMPENSATION else None
+        ua = axis_servo.voltages(ax_ref, ax_v, ref_a[3:], a3p, ax, nu[3:], feedforward, bias_ax)
         # 8. supervisor: may cut the drives (zero voltage, brakes) and the x-ray within this tick
         if supervisor is not None:
             sup_inputs = SafetyInputs(rx_m=float(ax[0]), lx_m=float(ax[1]), rz_m=float(ax[2]), lz_m=float(ax[3]))
@@ -494,9 +505,24 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             cand = plant.steer + dst
             jmp = plant.reprojection_jump(cand)
             dvd = max(abs(jmp[3] - jmp[4]), abs(jmp[5] - jmp[6]))
-            cmd = cand if dvd <= jump_max else plant.steer + dst * (jump_max / dvd)
             if dvd > jump_max:
                 steer_slowed += 1
+                cand = plant.steer + dst * (jump_max / dvd)
+                # the plant's admissible set switches discontinuously where two wheel lines become nearly
+                # parallel (PlanarPlant PARALLEL_TOL): a shortened step can still carry the whole impulse
+                # (beyond STEER_HOLD_JUMP_MPS).
+                # Then hold the steering (the platform servo brings the velocity along the new twist) for at
+                # most STEER_HOLD_MAX_S, after which the step is taken anyway (counted)
+                jmp = plant.reprojection_jump(cand)
+                if max(abs(jmp[3] - jmp[4]), abs(jmp[5] - jmp[6])) > STEER_HOLD_JUMP_MPS and held < hold_max:
+                    cand = plant.steer.copy()
+                    held += 1
+                    steer_held += 1
+                else:
+                    held = 0
+            else:
+                held = 0
+            cmd = cand
         step_plant(ud, ua, cmd)
         # 9. record
         S_pose[k] = plant.q[0], plant.q[1], math.atan2(plant.q[3], plant.q[2])
@@ -531,6 +557,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     metrics["steering_fallback_ticks"] = fallback_ticks
     #: ticks on which the steering was slowed to keep the tyre impulse within STEER_IMPULSE_ACCEL_MPS2
     metrics["steering_impulse_limited_ticks"] = steer_slowed
+    metrics["steering_impulse_held_ticks"] = steer_held
     #: simulated time / wall time of the closed loop alone (the JSON timing counts the whole run: motion
     #: generation, loop, metrics and the bound's LPs)
     metrics["loop_realtime_factor"] = mot.duration_s / loop_wall if loop_wall > 0 else None

@@ -11,14 +11,16 @@ writes each pair in common and differential modes (seed 8.3: master-slave alignm
     a_m = a_ref + k_p (r - x_m) + k_d (r' - x_m')                (common mode: the seed's PD gains, eqs 27/38)
     a_d = -w_d^2 x_d - 2 w_d x_d'                                (differential mode: critically damped, w_d)
     a_src = a_m + a_d / 2,   a_det = a_m - a_d / 2
-    F_i = m_i a_i + M_i,p a_p + b_i v_i     ->    u_i = F_i / C_i                                     (1)
+    F_i = m_i a_i + M_i,p a_p + b_i v_i + h_i     ->    u_i = F_i / C_i                               (1)
 
 ``M_i,p`` is axis i's row of the mass matrix against the platform twist (base frame): the decoupling of the
-platform's acceleration (eq 41) including its yaw, which acts with opposite signs on the two sides. Saturation
-is *decoupled*: the voltages are ``u_i = p_i + lambda q_i`` with ``q_i`` the common-mode acceleration part and
-``p_i`` the rest (alignment, decoupling, damping); ``lambda`` in [0, 1] is the largest scale that keeps both
-sides of the pair inside their amplifier ranges, the SAME for both, so saturation slows the pair down together
-and never opens the gap. End stops: the pair has one reference, clipped to the intersection of both sides'
+platform's acceleration (eq 41) including its yaw, which acts with opposite signs on the two sides; ``h_i``
+the axis' Coriolis/centrifugal force (the plant's bias of the last tick). Saturation
+is *decoupled* and prioritised: the voltages are ``u_i = d_i + mu p_i + lambda q_i`` with ``d_i`` the
+alignment part (never scaled), ``p_i`` the decoupling, damping and bias part and ``q_i`` the common-mode
+acceleration part; ``mu`` then ``lambda`` in [0, 1] are the largest scales that keep both sides of the pair
+inside their amplifier ranges, the SAME for both, so saturation slows the pair down together and never cuts
+the alignment. End stops: the pair has one reference, clipped to the intersection of both sides'
 travel inside the supervisor's soft limits, so both sides stop at the same place, and a barrier limits the
 pair's speed towards an end to what it can stop from (``sqrt(2 a d)``), so the servo does not overshoot into
 the soft limits (an interlock: the supervisor stops the run there).
@@ -82,11 +84,13 @@ class AxisPairServo:
         ra[out_lo | out_hi] = 0.0
         return r, rv, ra
 
-    def voltages(self, ref, ref_v, ref_a, a_platform, x, v, feedforward: bool = True) -> np.ndarray:
+    def voltages(self, ref, ref_v, ref_a, a_platform, x, v, feedforward: bool = True, bias=None) -> np.ndarray:
         """Axis voltages (4,) V by eq 1 for the axis references ``ref``/``ref_v``/``ref_a`` (4, m, m/s, m/s^2;
         the detector side's are used for both), the platform acceleration ``a_platform`` (3, base frame) and
-        the encoders ``x``/``v`` (4). ``feedforward=False`` (the seed's PD baseline) drops the reference
-        acceleration and damping feed-forward but keeps the decoupling and the alignment law."""
+        the encoders ``x``/``v`` (4); ``bias`` (4, N): the axes' Coriolis/centrifugal forces to compensate (e.g.
+        the plant's last ``bias[3:]``; the carriages are flung outwards when the platform yaws).
+        ``feedforward=False`` (the seed's PD baseline) drops the reference acceleration and damping
+        feed-forward but keeps the decoupling, the bias compensation and the alignment law."""
         r, rv, ra = self.pair_reference(ref, ref_v, ref_a)
         xs, xd_ = x[[0, 2]], x[[1, 3]]
         vs, vd_ = v[[0, 2]], v[[1, 3]]
@@ -104,23 +108,32 @@ class AxisPairServo:
         sign = np.array([0.5, -0.5, 0.5, -0.5])
         a_m4 = np.repeat(a_m, 2)
         a_d4 = np.repeat(a_d, 2) * sign
-        p = (self.m * a_d4 + self.couple @ np.asarray(a_platform, dtype=float)) / self.c
+        d = self.m * a_d4 / self.c  # alignment: never scaled
+        p = self.couple @ np.asarray(a_platform, dtype=float) / self.c
         if feedforward:
             p = p + self.b * v / self.c
+        if bias is not None:
+            p = p + np.asarray(bias, dtype=float) / self.c
         q = self.m * a_m4 / self.c
-        lam = np.ones(2)
+        # saturation in priority order, each level scaled alike on both sides of a pair: alignment d first,
+        # then the decoupling / damping / bias part p (mu), then the common-mode tracking q (lambda)
+        mu, lam = np.ones(2), np.ones(2)
         for j in range(2):
             for i in (2 * j, 2 * j + 1):
-                lam[j] = min(lam[j], _max_scale(p[i], q[i], self.sat_lo[i], self.sat_hi[i]))
-        return p + np.repeat(lam, 2) * q
+                mu[j] = min(mu[j], _max_scale(d[i], p[i], self.sat_lo[i], self.sat_hi[i]))
+        base = d + np.repeat(mu, 2) * p
+        for j in range(2):
+            for i in (2 * j, 2 * j + 1):
+                lam[j] = min(lam[j], _max_scale(base[i], q[i], self.sat_lo[i], self.sat_hi[i]))
+        return base + np.repeat(lam, 2) * q
 
 
 def _max_scale(p: float, q: float, lo: float, hi: float) -> float:
     """Largest ``lam`` in [0, 1] with ``lo <= p + lam q <= hi`` (0 when even ``p`` alone is outside)."""
     if not lo <= p <= hi:
         return 0.0
-    if q > 0.0:
+    if q > 1e-12:
         return min(1.0, (hi - p) / q)
-    if q < 0.0:
+    if q < -1e-12:
         return min(1.0, (lo - p) / q)
     return 1.0
