@@ -30,7 +30,7 @@ def test_config_checks(tmp_path):
 def test_example_config_is_valid(repo_root):
     cfg = load_config(repo_root / "examples" / "sweep.json")
     grid = cases(cfg)
-    assert len(grid) == 2 * 3 * 2 * 2
+    assert len(grid) == 2 * 3 * 3 * 2  # activities x subjects x controllers x variants
     assert len({case_id(c) for c in grid}) == len(grid)  # ids are unique
 
 

@@ -83,8 +83,10 @@ def run_follow_demo(folder: Path) -> int:
     from ..studies.follow_output import write_animation, write_plan_csv, write_plots
     from .follow import summary_table
 
-    print("follow study: synthetic curvilinear walk (66 in), 2 MIWDs, whole-body QP, walk-calibrated ...")
-    res = run_follow(FollowConfig(activity="curvilinear-walk"))
+    cfg = FollowConfig(activity="curvilinear-walk")
+    print(f"follow study: synthetic curvilinear walk (66 in), {cfg.variant}, controller {cfg.controller}, "
+          f"{cfg.params} parameters ...")  # fmt: skip
+    res = run_follow(cfg)
     print(summary_table(res.result))
     folder.mkdir(parents=True, exist_ok=True)
     files = [write_json(res.result, folder / "follow.json"), write_plan_csv(res, folder / "plan.csv")]

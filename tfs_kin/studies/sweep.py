@@ -4,7 +4,7 @@ A CONFIG (JSON) names the grid and fixed settings::
 
     {"activities": ["gait", "curvilinear-walk"], "subjects": [60, 66, 76],      # synthetic heights (inches)
      "data": ["path/to/recording.bvh"],                                          # optional recordings
-     "controllers": ["wholebody", "pd"], "variants": ["2miwd", "4miwd"],
+     "controllers": ["preview", "wholebody", "pd"], "variants": ["2miwd", "4miwd"],
      "params": ["walk-calibrated"], "joints": ["knee"], "sides": ["left"],
      "fixed": {"duration_s": 6.0, "bound": true}}
 
@@ -103,7 +103,7 @@ def check_config(cfg, base=Path(".")) -> dict:
 def cases(cfg: dict) -> list[FollowConfig]:
     """Every case of the grid as a :class:`FollowConfig` (synthetic activities x subjects, plus recordings)."""
     fixed = cfg.get("fixed", {})
-    common = itertools.product(cfg.get("controllers", ["wholebody"]), cfg.get("variants", ["2miwd"]),
+    common = itertools.product(cfg.get("controllers", ["preview"]), cfg.get("variants", ["2miwd"]),
                                cfg.get("params", ["walk-calibrated"]), cfg.get("joints", ["knee"]),
                                cfg.get("sides", ["left"]))
     out = []
