@@ -439,6 +439,12 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         sp = math.hypot(twx, twy)
         if sp > vlin:  # the pose feedback never asks for more than the platform's speed limit
             twx, twy = twx * vlin / sp, twy * vlin / sp
+        # no wheel is asked for more than its drive-speed limit: scale the whole twist (same ICR, so the wheels
+        # stay consistent with one rigid-body motion), as tfs_kin.wheels.desaturate does for wheel speeds
+        wmax_sp = float(np.max(np.abs(icr.inverse((twx, twy, twz)).speeds)))
+        if wmax_sp > L.drive_speed_mps:
+            f = L.drive_speed_mps / wmax_sp
+            twx, twy, twz = twx * f, twy * f, twz * f
         tw = (twx, twy, twz)
         # steering at the controller rate; drive speeds every tick: the part of the twist that the present
         # steer angles admit (projection on the plant's admissible twists), so no wheel fights another
@@ -456,6 +462,10 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         Nb = plant._N
         achieved = Nb @ (Nb.T @ np.array(tw))
         speeds = plant._W @ achieved
+        top = float(np.max(np.abs(speeds)))
+        if top > L.drive_speed_mps:  # the projection can lengthen a wheel's speed slightly: scale back uniformly
+            achieved *= L.drive_speed_mps / top
+            speeds *= L.drive_speed_mps / top
         # 7. servos
         nu = plant.nu
         W = plant._W
