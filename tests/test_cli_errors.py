@@ -13,33 +13,9 @@ import subprocess
 import sys
 
 import pytest
-
-from tfs_kin.cli.main import main
+from typed_errors import assert_one_line_error
 
 DRIVELINE = "driveline-openbiomechanics-pitching/pitching_landmarks.csv"
-
-
-def run_cli(argv, capsys):
-    """(exit status, non-empty stderr lines) of ``tfs-kin argv``; a raw exception fails the test."""
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exc:  # argparse usage errors
-        code = exc.code
-    except Exception as exc:  # noqa: BLE001 - the point of the test
-        pytest.fail(f"tfs-kin {' '.join(map(str, argv))}: raw {type(exc).__name__} escaped: {exc}")
-    err = capsys.readouterr().err
-    assert "Traceback" not in err, err
-    return code, [ln for ln in err.splitlines() if ln.strip()]
-
-
-def assert_one_line_error(argv, capsys, *, contains=None):
-    code, lines = run_cli(argv, capsys)
-    assert code == 2, f"exit status {code}, stderr {lines}"
-    assert len(lines) == 1, f"expected one stderr line, got {len(lines)}: {lines}"
-    assert lines[0].startswith(f"tfs-kin {argv[0]}: error: "), lines[0]
-    if contains is not None:
-        assert contains.lower() in lines[0].lower(), lines[0]
-    return lines[0]
 
 
 @pytest.fixture()
@@ -191,14 +167,10 @@ def test_sweep_missing_config(tmp_path, capsys):
     ],
     ids=lambda a: "-".join(a)[:40],
 )
-def test_unknown_choices_exit_2_without_traceback(capsys, argv):
-    """Unknown choices / bad numbers: argparse exits 2; the last stderr line is the error, no traceback.
-
-    (Strictly one line -- no usage block -- needs a change in tfs_kin/cli/main.py; see the hardening report.)
-    """
-    code, lines = run_cli(argv, capsys)
-    assert code == 2
-    assert lines and ": error: " in lines[-1], lines
+def test_unknown_choices_exit_2_with_one_line(capsys, argv):
+    """Unknown choices / bad numbers: argparse exits 2 with exactly one stderr line, no usage block, no traceback."""
+    prefix = "tfs-kin: error: " if argv[0] == "nosuchcommand" else None
+    assert_one_line_error(argv, capsys, prefix=prefix)
 
 
 # ------------------------------------------------------------------------------------------------- real console

@@ -5,45 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
-
-from tfs_kin.cli.main import main
-
-
-def run_cli(argv, capsys):
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exc:
-        code = exc.code
-    except Exception as exc:  # noqa: BLE001
-        pytest.fail(f"raw {type(exc).__name__} escaped: {exc}")
-    err = capsys.readouterr().err
-    assert "Traceback" not in err
-    return code, [ln for ln in err.splitlines() if ln.strip()]
-
-
-def assert_one_line_error(argv, capsys):
-    code, lines = run_cli(argv, capsys)
-    assert code == 2, f"exit status {code}, stderr {lines}"
-    assert len(lines) == 1, f"expected one stderr line, got {len(lines)}: {lines}"
-
-
-# tfs_kin/cli/main.py (lead): argparse prints the whole usage block (3-14 lines) before the error line.
-# Fix: an ArgumentParser subclass whose error(message) prints only f"{self.prog}: error: {message}" and exits 2,
-# used for the top parser (add_subparsers inherits the parser class, so every subcommand gets it).
-@pytest.mark.parametrize(
-    "argv",
-    [
-        ["follow", "--activity", "moonwalk"],
-        ["follow", "--seed", "x"],
-        ["linear", "--scheme", "psychic"],
-        ["pitch", "--rails", "5"],
-        ["view", "robot9"],
-        ["sweep", "cfg.json", "--backend", "mpi"],
-        ["nosuchcommand"],
-    ],
-)
-def test_argparse_errors_are_one_line(capsys, argv):
-    assert_one_line_error(argv, capsys)
+from typed_errors import assert_one_line_error, run_cli
 
 
 # tfs_kin/cli/linear.py / studies/linear.py: `--noise-mm nan` and `--closed-loop-kp nan` run and exit 0

@@ -16,13 +16,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from typed_errors import INF, NAN, assert_typed_error
 
 import tfs_kin as tk
 import tfs_kin.estimation
 from tfs_kin.errors import InputError, ModelError, TfsKinError
-
-NAN = float("nan")
-INF = float("inf")
 
 
 # --------------------------------------------------------------------------------------------------- helpers
@@ -43,18 +41,6 @@ def _numbers(obj):
         if hasattr(obj, attr):
             out += _numbers(getattr(obj, attr))
     return out
-
-
-def assert_typed_error(fn):
-    """``fn()`` must raise a tfs-kin error (never a raw library exception, never return)."""
-    try:
-        result = fn()
-    except TfsKinError as exc:
-        assert str(exc), "a typed error needs a message"
-        return exc
-    except Exception as exc:  # noqa: BLE001 - the point of the test
-        pytest.fail(f"raw {type(exc).__module__}.{type(exc).__name__} instead of a TfsKinError: {exc}")
-    pytest.fail(f"accepted bad input, returned {result!r:.200}")
 
 
 def assert_typed_error_or_finite(fn, check=None):

@@ -12,26 +12,13 @@ import json
 
 import numpy as np
 import pytest
+from typed_errors import INF, NAN, assert_typed_error
 
 import tfs_kin as tk
 import tfs_kin.motion.sensors
 import tfs_kin.plant
 import tfs_kin.studies.linear
 from tfs_kin.errors import TfsKinError
-
-NAN = float("nan")
-INF = float("inf")
-
-
-def assert_typed_error(fn):
-    try:
-        result = fn()
-    except TfsKinError as exc:
-        assert str(exc)
-        return exc
-    except Exception as exc:  # noqa: BLE001 - the point of the test
-        pytest.fail(f"raw {type(exc).__module__}.{type(exc).__name__} instead of a TfsKinError: {exc}")
-    pytest.fail(f"accepted bad input, returned {result!r:.200}")
 
 
 @functools.cache

@@ -11,22 +11,10 @@ import json
 
 import numpy as np
 import pytest
+from typed_errors import NAN, assert_typed_error
 
 import tfs_kin as tk
-from tfs_kin.errors import InputError, ModelError, TfsKinError
-
-NAN = float("nan")
-INF = float("inf")
-
-
-def assert_typed_error(fn):
-    try:
-        result = fn()
-    except TfsKinError as exc:
-        return exc
-    except Exception as exc:  # noqa: BLE001
-        pytest.fail(f"raw {type(exc).__module__}.{type(exc).__name__} instead of a TfsKinError: {exc}")
-    pytest.fail(f"accepted bad input, returned {result!r:.300}")
+from tfs_kin.errors import InputError, ModelError
 
 
 # ---- motion: tfs_kin/motion/recording.py Recording.__post_init__ --------------------------------------------

@@ -7,23 +7,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from typed_errors import INF, NAN, assert_typed_error
 
 import tfs_kin as tk
 import tfs_kin.wholebody
 from tfs_kin.errors import TfsKinError
-
-NAN = float("nan")
-INF = float("inf")
-
-
-def assert_typed_error(fn):
-    try:
-        result = fn()
-    except TfsKinError as exc:
-        return exc
-    except Exception as exc:  # noqa: BLE001
-        pytest.fail(f"raw {type(exc).__module__}.{type(exc).__name__} instead of a TfsKinError: {exc}")
-    pytest.fail(f"accepted bad input, returned {result!r:.300}")
 
 
 # ---- wheels: tfs_kin/wheels/icr.py IcrSolver.inverse --------------------------------------------------------
