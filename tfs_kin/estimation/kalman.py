@@ -137,6 +137,16 @@ class KinematicFilter:
             nu[self.angle_dims] = (nu[self.angle_dims] + math.pi) % (2.0 * math.pi) - math.pi
         return nu
 
+    def _reject(self, t_capture: float, z: np.ndarray) -> bool:
+        """Count a rejected sample; after ``reinit_after`` in a row, restart on it (returns True if it did)."""
+        self.rejected += 1
+        self.rejected_in_row += 1
+        if self.rejected_in_row < self.reinit_after:
+            return False
+        self._init(t_capture, z)
+        self.accepted += 1
+        return True
+
     def update(self, t_capture: float, z) -> bool:
         """Fuse one sample ``z`` (dim,) captured at ``t_capture`` (s). Returns True when it was accepted.
 
@@ -159,26 +169,14 @@ class KinematicFilter:
             # out of order: either a late frame, or the filter's own time was poisoned by a frame stamped in the
             # future (clock jump). Consecutive ones count like gated samples, so the filter restarts on the
             # newest genuine data after ``reinit_after`` of them instead of rejecting everything forever.
-            self.rejected += 1
-            self.rejected_in_row += 1
-            if self.rejected_in_row >= self.reinit_after:
-                self._init(t_capture, z)
-                self.accepted += 1
-                return True
-            return False
+            return self._reject(t_capture, z)
         F = transition(h, self.order)
         x_pred = self.x @ F.T
         P_pred = F @ self.P @ F.T + process_noise(h, self.order, self.q)
         s = P_pred[0, 0] + self.r**2  # innovation variance, the same for every coordinate
         nu = self._wrap(z - x_pred[:, 0])
         if np.any(np.abs(nu) > max(self.gate_sigma * math.sqrt(s), self.gate_floor)):
-            self.rejected += 1
-            self.rejected_in_row += 1
-            if self.rejected_in_row >= self.reinit_after:
-                self._init(t_capture, z)
-                self.accepted += 1
-                return True
-            return False
+            return self._reject(t_capture, z)
         k = P_pred[:, 0] / s  # Kalman gain (n,)
         self.x = x_pred + np.outer(nu, k)
         self.P = P_pred - np.outer(k, P_pred[0, :])
