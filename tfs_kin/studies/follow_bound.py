@@ -137,6 +137,23 @@ def _dyn(lp, p, v, F, A, B, extra=None):
     lp.add_eq(cols_v, vals_v, rhs_v)
 
 
+def _horizontal_axis(lp, vx, vy, hx, hy, h, lo, hi, force_n, m_a, A, B, a0, va0):
+    """Variables (a, va) of a horizontal axis carried by the platform: box [lo, hi] m, force within +-force_n,
+    driven also by its reaction to the platform's acceleration along the course direction h (eq 41:
+    input -m_a (v[k+1] - v[k]) . h / dt), starting at (a0, va0)."""
+    N = vx.size - 1
+    a = lp.var(N + 1, lo, hi)
+    va = lp.var(N + 1)
+    F = lp.var(N, -force_n, force_n)
+    k = np.arange(N)
+    ec = np.stack([vx[k + 1], vx[k], vy[k + 1], vy[k]], axis=1)
+    w = np.stack([hx[:-1], -hx[:-1], hy[:-1], -hy[:-1]], axis=1) * (-m_a / h)
+    _dyn(lp, a, va, F, A, B, extra=(ec, w * B[0], w * B[1]))
+    lp.add_eq(np.array([a[0]]), [1.0], [a0])
+    lp.add_eq(np.array([va[0]]), [1.0], [va0])
+    return a, va
+
+
 def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
     """Lower bounds (mm) of the joint (image x, z, norm) and subject errors for the run's motion and plant.
 
@@ -212,16 +229,7 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
     # --- joint, image x: platform + horizontal axis -------------------------------------------------------
     lp = _LP()
     px, py, vx, vy = platform(lp)
-    a = lp.var(N + 1, geo.axis_lo[1], geo.axis_hi[1])
-    va = lp.var(N + 1)
-    Fa_v = lp.var(N, -Fa, Fa)
-    # axis reaction to the platform's acceleration along h: input -m_a (v[k+1] - v[k]) . h / h
-    k = np.arange(N)
-    ec = np.stack([vx[k + 1], vx[k], vy[k + 1], vy[k]], axis=1)
-    w = np.stack([hx[:-1], -hx[:-1], hy[:-1], -hy[:-1]], axis=1) * (-m_a / h)
-    _dyn(lp, a, va, Fa_v, Aa, Ba, extra=(ec, w * Ba[0], w * Ba[1]))
-    lp.add_eq(np.array([a[0]]), [1.0], [st0[4]])
-    lp.add_eq(np.array([va[0]]), [1.0], [v0[4]])
+    a, va = _horizontal_axis(lp, vx, vy, hx, hy, h, geo.axis_lo[1], geo.axis_hi[1], Fa, m_a, Aa, Ba, st0[4], v0[4])
     t = lp.var(1, 0.0)
     e0 = j[:, 0] * hx + j[:, 1] * hy - geo.bc_x0  # e = e0 - p . h - a
     cols = np.stack([px, py, a, np.full(N + 1, t[0])], axis=1)

@@ -30,7 +30,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from ..params import LIMITS
-from .follow_bound import _LP, LATERAL_M, _dyn, _zoh, course_heading
+from .follow_bound import _LP, LATERAL_M, _dyn, _horizontal_axis, _zoh, course_heading
 
 #: weight of the standoff's worst error against the joint's (the image matters most)
 W_S = 0.1
@@ -100,15 +100,8 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
     lp.add_ub(cols, np.stack([-nx, -ny, -one], axis=1), LATERAL_M - lat0)
     lp.add_ub(cols, np.stack([nx, ny, -one], axis=1), LATERAL_M + lat0)
     # horizontal axis with its reaction to the platform's acceleration along the course
-    a = lp.var(N + 1, geo.axis_lo[1] + margin_m, geo.axis_hi[1] - margin_m)
-    va = lp.var(N + 1)
-    Fav = lp.var(N, -Fa, Fa)
-    k = np.arange(N)
-    ec = np.stack([vx[k + 1], vx[k], vy[k + 1], vy[k]], axis=1)
-    w = np.stack([hx[:-1], -hx[:-1], hy[:-1], -hy[:-1]], axis=1) * (-m_a / h)
-    _dyn(lp, a, va, Fav, Aa, Ba, extra=(ec, w * Ba[0], w * Ba[1]))
-    lp.add_eq(np.array([a[0]]), [1.0], [st0[4]])
-    lp.add_eq(np.array([va[0]]), [1.0], [v0[4]])
+    a, va = _horizontal_axis(lp, vx, vy, hx, hy, h, geo.axis_lo[1] + margin_m, geo.axis_hi[1] - margin_m, Fa, m_a,
+                             Aa, Ba, st0[4], v0[4])  # fmt: skip
     # joint error |e0 - p.h - a| <= ej_k <= tj ; standoff error |base + p.h| <= es_k <= ts
     tj, ts = lp.var(1, 0.0), lp.var(1, 0.0)
     ej, es = lp.var(N + 1, 0.0), lp.var(N + 1, 0.0)
