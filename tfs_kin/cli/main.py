@@ -14,7 +14,7 @@ import sys
 from ..errors import TfsKinError
 
 #: subcommand modules, in the order ``--help`` lists them
-SUBCOMMANDS = ("demo", "follow", "linear", "pitch", "view", "sweep")
+SUBCOMMANDS = ("demo", "follow", "linear", "pitch", "view", "sweep", "envelope")
 
 
 class _Parser(argparse.ArgumentParser):
