@@ -43,8 +43,14 @@ def test_vertical_axis_tracks_walk_and_stairs_far_better_than_the_horizontal():
         assert m["constraint_violations"] == 0
 
 
+def _control_metrics(result):
+    """The control law's metrics over the whole motion: the unsupervised run when the supervisor tripped (the
+    linear model has no end stops, so the axes may run past the soft limits; the seed's figures are of that run)."""
+    return result.extra.get("unsupervised_metrics", result.metrics)
+
+
 def test_tito_inverted_improves_axis_average_and_schemes_are_recorded():
-    res = {s: linear.run("gait", s, "walk-calibrated", experiment="tito", speed_mps=0.8).metrics
+    res = {s: _control_metrics(linear.run("gait", s, "walk-calibrated", experiment="tito", speed_mps=0.8))
            for s in ("coupled", "simplified", "inverted", "ideal")}  # fmt: skip
     # seed 8.4: the inverted scheme tracks the axis slightly better on average
     assert res["inverted"]["channel_error_mean_mm"]["lx"] < res["coupled"]["channel_error_mean_mm"]["lx"]
@@ -53,10 +59,31 @@ def test_tito_inverted_improves_axis_average_and_schemes_are_recorded():
 
 
 def test_mimo_alignment_and_vertical_decoupled():
-    m = linear.run("gait", "inverted", "walk-calibrated", speed_mps=0.8).metrics
+    m = _control_metrics(linear.run("gait", "inverted", "walk-calibrated", speed_mps=0.8))
     assert m["alignment_dev_max_mm"] is not None and m["alignment_dev_max_mm"] > 0.0
     assert m["joint_error_z_max_mm"] < 40.0
     assert set(m["effort_max_pct"]) == {"platform", "rx", "lx", "rz", "lz"}
+
+
+def test_every_run_is_supervised_and_a_trip_stops_the_drives():
+    """Issue 10: no injection needed. The seed's MIMO walk at the synthetic subject's speed drives the axes past the
+    soft travel limit (the linear model has no end stops), so the supervisor trips: drives at 0 V from that tick,
+    the event in the JSON, the trip time in the metrics, and the unsupervised run kept beside for comparison."""
+    quiet = linear.run("platform-walk", "coupled", "walk-calibrated")
+    assert quiet.events == [] and quiet.metrics["safety_trip_s"] is None
+    assert "unsupervised_metrics" not in quiet.extra
+    r = linear.run("gait", "coupled", "walk-calibrated")
+    d = r.to_dict()
+    trip = d["metrics"]["safety_trip_s"]
+    assert trip is not None and 0.0 < trip < r.simulated_s
+    first = min(d["events"], key=lambda e: e["drives_disabled_at"])
+    assert first["drives_disabled_at"] == pytest.approx(trip) and first["xray_off_at"] == pytest.approx(trip)
+    assert first["fault"] in ("soft-limit", "misalign")
+    sim, _, _ = linear.simulate("gait", "coupled", "walk-calibrated")
+    braked, _ = linear.supervised(sim, ())
+    k = int(np.searchsorted(braked.t, trip))
+    assert np.all(braked.u[k:] == 0.0) and np.array_equal(braked.y[:k], sim.y[:k])
+    assert "joint_error_max_mm" in d["unsupervised_metrics"]
 
 
 def test_virtual_step_alignment_within_seed_bound():

@@ -84,6 +84,7 @@ def test_cli_man_model_writes_json_html_plot(tmp_path, capsys):
     n_untracked = sum(1 for ok in d["pitches"][0]["tracked"] if not ok)
     assert n_untracked == sum(m["untracked_reasons"].values()) == len(d["pitches"][0]["untracked"])
     assert m["constraint_violations"] == 0
+    assert d["events"] == [] and m["untracked_reasons"].get("safety_stop", 0) == 0  # supervised, nothing tripped
     assert (tmp_path / "p.html").stat().st_size > 10_000 and (tmp_path / "p.png").stat().st_size > 10_000
     assert "fraction_tracked" in capsys.readouterr().out
 

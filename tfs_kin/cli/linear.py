@@ -86,6 +86,13 @@ def run(args) -> int:
     title = (f"tfs-kin linear: {inp['experiment']} / {inp['activity']} / scheme={inp['scheme']} / "
              f"params={inp['params']} ({inp['motion']})")  # fmt: skip
     print(format_table(result.metrics, title))
+    unsup = result.extra.get("unsupervised_metrics")
+    if unsup:
+        print(f"the safety supervisor stopped the drives at {result.metrics['safety_trip_s']:g} s (events below); "
+              "the metrics above are of the supervised run")
+        keys = ("joint_error_max_mm", "subject_error_max_mm", "alignment_dev_max_mm", "travel_used_mm")
+        print(format_table({k: unsup[k] for k in keys if k in unsup},
+                           "the same control law unsupervised (linear model, no end stops)"))
     seed = result.extra.get("seed_figures")
     if seed:
         print(format_table(seed, "seed figures for comparison"))
@@ -97,8 +104,7 @@ def run(args) -> int:
                            "safety events (s)"))  # fmt: skip
     if args.plot:
         res, _, experiment = linear.simulate(args.activity, args.scheme, args.params, **opts)
-        if inject:
-            res, _ = linear.supervised(res, inject)
+        res, _ = linear.supervised(res, inject)
         path = linear.plot_result(res, args.plot, title=title)
         print(f"plot: {path}")
     return 0

@@ -262,12 +262,18 @@ def run(activity: str = "gait", scheme: str = "coupled", params: str = "identifi
     """
     t0 = time.perf_counter()
     inject = tuple(options.pop("inject", ()) or ())
-    res, motion, experiment = simulate(activity, scheme, params, **options)
-    events = None
-    if inject:
-        res, events = supervised(res, inject)
+    raw, motion, experiment = simulate(activity, scheme, params, **options)
+    # every run is supervised (issue 10), as the real machine is: the metrics are those of the supervised run
+    res, events = supervised(raw, inject)
     wall = time.perf_counter() - t0
     metrics = experiment_metrics(experiment, res)
+    trip = res.info.get("safety_trip_s")
+    metrics["safety_trip_s"] = trip
+    extra = {"seed_figures": SEED_FIGURES.get(experiment, {})}
+    if trip is not None:
+        # the controller's own performance over the whole motion, had nothing stopped it (what the seed's
+        # figures describe); reported beside the supervised metrics, never instead of them
+        extra["unsupervised_metrics"] = experiment_metrics(experiment, raw)
     inputs = {
         "activity": activity,
         "experiment": experiment,
@@ -282,11 +288,9 @@ def run(activity: str = "gait", scheme: str = "coupled", params: str = "identifi
         "laser_hz": RATES.laser_hz,
         "alignment": options.get("alignment_kind", "sensor"),
     }
-    seed_fig = SEED_FIGURES.get(experiment, {})
     if inject:
         inputs["inject"] = [str(i) if isinstance(i, str) else f"{i.fault}@{i.t_s:g}" for i in inject]
-    return StudyResult("linear", inputs, metrics, wall, simulated_s=float(res.t[-1]), events=events,
-                       extra={"seed_figures": seed_fig})  # fmt: skip
+    return StudyResult("linear", inputs, metrics, wall, simulated_s=float(res.t[-1]), events=events, extra=extra)
 
 
 def supervised(res, injections):

@@ -225,7 +225,8 @@ def run_pitch(
     for r in [rails] + ([0] if rails > 0 and compare else []):
         runs[r] = _run_arm(r, pitches, optimize=optimize_base, realtime=realtime, seed=seed, search=search, log=log)
     arm, base, evals = runs[rails]
-    events = _apply_safety(arm, evals, base, inject) if inject else None
+    # every run is supervised (issue 10): without injections the events list is empty unless an interlock trips
+    events = _apply_safety(arm, evals, base, inject)
     metrics = summarize(arm, evals, base, optimize_base)
     if len(runs) > 1:
         metrics["rails_comparison"] = {}
