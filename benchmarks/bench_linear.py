@@ -15,10 +15,10 @@ import statistics
 import time
 
 import numpy as np
-from scipy import signal
 
 from tfs_kin.control import ClosedLoop
-from tfs_kin.dynamics import CHANNELS, coupled_state_space
+from tfs_kin.control.peer import python_control_loop, python_control_response
+from tfs_kin.dynamics import CHANNELS
 from tfs_kin.studies.linear import motion_inputs
 
 DT = 1e-3
@@ -38,40 +38,11 @@ def ours(loop: ClosedLoop, r: np.ndarray) -> np.ndarray:
 
 def peer_system(loop: ClosedLoop):
     """The same loop as a python-control discrete-time interconnection (plant, PD, saturation)."""
-    import control as ct
-
-    n = len(CHANNELS)
-    ss = coupled_state_space(CHANNELS, loop.plant_params)
-    ad, bd, cd, _, _ = signal.cont2discrete((ss.A, ss.B, ss.C, ss.D), DT, method="zoh")
-    s_mat = loop._pieces["s_mat"]
-    names = lambda p: [f"{p}{i}" for i in range(n)]  # noqa: E731
-    plant = ct.ss(ad, bd, np.vstack([cd, s_mat @ cd]), np.zeros((2 * n, n)), dt=DT, inputs=names("u"),
-                  outputs=names("y") + names("ym"), name="plant")  # fmt: skip
-    p = loop._pieces
-    a, c, kp, kd = p["a_f"], p["c_f"], p["kp"], p["kd"]
-    # PD with filtered derivative per channel, states [h (last error), d (derivative)]: e = r - ym
-    #   d_k = a d + c (e - h);  m = kp e + kd d_k;  h+ = e;  d+ = d_k
-    A = np.block([[np.zeros((n, n)), np.zeros((n, n))], [-np.diag(c), np.diag(a)]])
-    Be = np.vstack([np.eye(n), np.diag(c)])
-    C = np.hstack([-np.diag(kd * c), np.diag(kd * a)])
-    De = np.diag(kp + kd * c)
-    ctrl = ct.ss(A, np.hstack([Be, -Be]), C, np.hstack([De, -De]), dt=DT, inputs=names("r") + names("ym"),
-                 outputs=names("m"), name="ctrl")  # fmt: skip
-    lo, hi = loop._lo, loop._hi
-    sat = ct.nlsys(None, lambda t, x, u, params: np.clip(u, lo, hi), inputs=names("m"), outputs=names("u"),
-                   dt=DT, name="sat")  # fmt: skip
-    conns = [[f"ctrl.ym{i}", f"plant.ym{i}"] for i in range(n)]
-    conns += [[f"sat.m{i}", f"ctrl.m{i}"] for i in range(n)]
-    conns += [[f"plant.u{i}", f"sat.u{i}"] for i in range(n)]
-    return ct.interconnect([plant, ctrl, sat], connections=conns, inplist=[f"ctrl.r{i}" for i in range(n)],
-                           outlist=[f"plant.y{i}" for i in range(n)])  # fmt: skip
+    return python_control_loop(loop)
 
 
 def peer(sys, r: np.ndarray) -> np.ndarray:
-    import control as ct
-
-    t = np.arange(r.shape[0]) * DT
-    return np.asarray(ct.input_output_response(sys, t, r.T).outputs).T
+    return python_control_response(sys, r, DT)
 
 
 def median_time(fn, repeat: int) -> float:

@@ -80,8 +80,8 @@ def test_saturation_limits_hold_and_verticals_are_shifted():
     assert res.u[:, 0].max() == pytest.approx(10.0) and res.u[:, 2].min() == pytest.approx(-10.72)
 
 
-@pytest.mark.skipif(loop_mod._compiled() is loop_mod._kernel, reason="numba not installed")
-def test_compiled_kernel_matches_numpy(monkeypatch):
+def test_compiled_kernel_matches_the_interpreted_one(monkeypatch):
+    """numba compiles the kernel faithfully (decoupler loop, Stribeck friction, alignment, quantisation, noise)."""
     r = np.zeros((1200, 5))
     r[:, 3:] = 0.5
     r[100:, 0] = 0.3
@@ -93,11 +93,30 @@ def test_compiled_kernel_matches_numpy(monkeypatch):
         loop = ClosedLoop(["platform", "rx", "lx", "rz", "lz"], "walk-calibrated", scheme, **kw)
         fast = loop.simulate(r)
         assert fast.info["jit"]
-        monkeypatch.setattr(loop_mod, "_JIT", loop_mod._kernel)
+        monkeypatch.setattr(loop_mod, "_JIT", loop_mod._kernel_loops)
         slow = loop.simulate(r)
         monkeypatch.setattr(loop_mod, "_JIT", None)
         assert not slow.info["jit"]
         assert np.allclose(fast.y, slow.y, atol=1e-12) and np.allclose(fast.u, slow.u, atol=1e-9)
+
+
+def test_simulator_agrees_with_python_control_on_the_saturated_walk():
+    """Independent reference: the five-channel coupled loop with the seed's PD, saturated most of the walk, built
+    as a python-control interconnection and simulated by ``input_output_response``."""
+    pytest.importorskip("control")
+    from tfs_kin.control.peer import python_control_loop, python_control_response
+    from tfs_kin.dynamics import CHANNELS
+    from tfs_kin.studies.linear import motion_inputs
+
+    mo = motion_inputs("gait", dt=1e-3)
+    xt, xk, zk = mo["torso_x"][:2000], mo["knee_x"][:2000], mo["knee_z"][:2000]
+    r = np.stack([xt - xt[0], xk - xt[0], xk - xt[0], zk, zk], axis=1)
+    r -= r[0]
+    loop = ClosedLoop(CHANNELS, "identified", "coupled")
+    ours = loop.simulate(r, x0=np.zeros(5))
+    assert np.mean(np.any(np.abs(ours.u) >= 9.999, axis=1)) > 0.2  # the saturation is exercised
+    peer = python_control_response(python_control_loop(loop), r, 1e-3)
+    assert np.max(np.abs(ours.y - peer)) < 1e-9
 
 
 def test_deterministic_noise_and_quantisation():

@@ -10,9 +10,11 @@ sampling pattern (which sensors deliver a sample on a tick):
                                                           encoder quantisation, error-scheduled gain)
     z_{k+1} = Phi_p z_k + Gamma_p nu_k + Psi_p [r_k; n_k]
 
-so each tick costs a handful of small matrix-vector products. Two kernels implement that tick: the
-vectorised numpy reference :func:`_kernel` and the explicit-loop :func:`_kernel_loops`, which numba compiles
-(cached on disk) when it is installed (``TFS_KIN_NO_JIT=1`` disables it); a test checks they agree.
+so each tick costs a handful of small matrix-vector products. One kernel implements that tick,
+:func:`_kernel_loops`, written with explicit loops so that numba compiles it (cached on disk;
+``TFS_KIN_NO_JIT=1`` runs the same function interpreted). The independent check is python-control: the tests
+and ``benchmarks/bench_linear.py`` run the same saturated loop as a python-control interconnection
+(:mod:`tfs_kin.control.peer`) and compare the trajectories.
 Friction is evaluated at the start of each tick and held (the only non-exact part).
 """
 
@@ -36,84 +38,12 @@ SCHEME_CODES = {"coupled": 0, "simplified": 1, "ideal": 1, "inverted": 2}
 FRICTION_CODES = {"viscous": 0, "bidirectional": 1, "stribeck": 2}
 
 
-def _kernel(
-    z0, pat, hm, jm, phi, jz, zu, zms, zf, zq, zs, he, je, eq, ms_, mq, cy, cv, hc, dk, doff, lo, hi,
-    scheme, qstep, use_q, use_leg, lthr, lgain, fkind, bdiff, s_a1, s_k1, s_k2, s_a2, s_k3, use_f, use_ms,
-):  # fmt: skip
-    """One simulation; see the module docstring. Written in the numba-compatible subset of numpy."""
-    n_t = pat.shape[0]
-    n = lo.shape[0]
-    nz = z0.shape[0]
-    zs_out = np.empty((n_t, nz))
-    us_out = np.empty((n_t, n))
-    ms_out = np.empty((n_t, n))
-    z = z0.copy()
-    dq = np.zeros(n)
-    sched = np.zeros(n)
-    f = np.zeros(n)
-    inv_eye_minus = np.linalg.inv(np.eye(n) - doff)
-    for k in range(n_t):
-        p = pat[k]
-        zs_out[k] = z
-        if use_q:
-            y = cy @ z
-            dq = np.floor(y / qstep + 0.5) * qstep - y
-        if use_leg:
-            e = he[p] @ z + je[k] + eq[p] @ dq
-            sched = np.where(np.abs(e) < lthr, lgain * e, 0.0)
-        m = hm[p] @ z + jm[k]
-        if use_q:
-            m = m + mq[p] @ dq
-        if use_leg:
-            m = m + ms_[p] @ sched
-        if scheme == 0:
-            msat = m
-            u = np.minimum(np.maximum(m, lo), hi)
-        elif scheme == 1:
-            msat = np.minimum(np.maximum(m, lo), hi)
-            u = np.minimum(np.maximum(dk @ msat + hc @ z, lo), hi)
-        else:
-            msat = m
-            a = m + hc @ z
-            u = inv_eye_minus @ a
-            for _ in range(200):
-                new = np.minimum(np.maximum(a + doff @ u, lo), hi)
-                diff = np.max(np.abs(new - u))
-                u = new
-                if diff <= 1e-13:
-                    break
-        if use_f:
-            v = cv @ z
-            for i in range(n):
-                if fkind[i] > 0:
-                    sg = 1.0 if u[i] > 0.0 else (-1.0 if u[i] < 0.0 else 0.0)
-                    fi = -sg * bdiff[i] * v[i]
-                    if fkind[i] == 2:
-                        fi -= s_a1[i] * (np.tanh(s_k1[i] * v[i]) - np.tanh(s_k2[i] * v[i])) + s_a2[i] * np.tanh(
-                            s_k3[i] * v[i]
-                        )
-                    f[i] = fi
-        us_out[k] = u
-        ms_out[k] = m
-        zn = phi[p] @ z + jz[k] + zu[p] @ u
-        if use_ms:
-            zn = zn + zms @ msat
-        if use_f:
-            zn = zn + zf @ f
-        if use_q:
-            zn = zn + zq[p] @ dq
-        if use_leg:
-            zn = zn + zs[p] @ sched
-        z = zn
-    return zs_out, us_out, ms_out
-
-
 def _kernel_loops(
     z0, pat, hm, jm, phi, jz, zu, zms, zf, zq, zs, he, je, eq, ms_, mq, cy, cv, hc, dk, doff, lo, hi,
     scheme, qstep, use_q, use_leg, lthr, lgain, fkind, bdiff, s_a1, s_k1, s_k2, s_a2, s_k3, use_f, use_ms,
 ):  # fmt: skip
-    """:func:`_kernel` with explicit loops and preallocated buffers: what numba compiles (no temporaries,
-    no BLAS calls for these tiny matrices). A test checks that it gives :func:`_kernel`'s results."""
+    """One simulation (see the module docstring), with explicit loops and preallocated buffers: what numba
+    compiles (no temporaries, no BLAS calls for these tiny matrices)."""
     n_t = pat.shape[0]
     n = lo.shape[0]
     nz = z0.shape[0]
@@ -245,17 +175,15 @@ _JIT = None
 
 
 def _compiled():
-    """The kernel, numba-compiled (cached on disk) when available; plain numpy otherwise."""
+    """The kernel, numba-compiled (cached on disk), or interpreted when ``TFS_KIN_NO_JIT=1``."""
     global _JIT
     if _JIT is None:
-        _JIT = _kernel
-        if os.environ.get("TFS_KIN_NO_JIT", "") not in ("1", "true", "yes"):
-            try:
-                import numba
+        if os.environ.get("TFS_KIN_NO_JIT", "") in ("1", "true", "yes"):
+            _JIT = _kernel_loops
+        else:
+            import numba
 
-                _JIT = numba.njit(cache=True)(_kernel_loops)
-            except ImportError:  # pragma: no cover - numba is optional
-                _JIT = _kernel
+            _JIT = numba.njit(cache=True)(_kernel_loops)
     return _JIT
 
 
@@ -624,7 +552,7 @@ class ClosedLoop:
             "controller": self.controller,
             "patterns": len(keys),
             "inverted_loop_gain": self._rho,
-            "jit": kern is not _kernel,
+            "jit": kern is not _kernel_loops,
             "output_map": P["s_mat"],  # S: error = reference - y S^T (used to re-evaluate braked runs)
         }
         return SimResult(self.channels, t, y, v, u, m, err, r, sat, info)
