@@ -139,3 +139,14 @@ def joints_from_columns(points: np.ndarray, names: list[str]) -> dict[str, np.nd
 
 def midpoint(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return 0.5 * (a + b)
+
+
+def file_recording(path: Path, fmt: str, time, joints: dict, units: str, up_axis: str, *, name: str | None = None,
+                   **source):  # fmt: skip
+    """The :class:`~tfs_kin.motion.recording.Recording` of a file reader: the source record every reader writes
+    (``format``, ``path``, ``units``, ``unit_m`` = metres per file unit, ``up_axis``) plus the reader's own
+    ``source`` entries. ``name`` defaults to the file's stem."""
+    from ..recording import Recording
+
+    meta = {"format": fmt, "path": str(path), "units": units, "unit_m": UNIT_M[units], "up_axis": up_axis, **source}
+    return Recording(time=time, joints=joints, name=path.stem if name is None else name, source=meta)

@@ -23,7 +23,7 @@ from scipy.spatial.transform import Rotation
 
 from ...errors import MotionFormatError
 from ..recording import Recording
-from ._common import UNIT_M, numeric_table, read_text, split_lines, to_lab
+from ._common import UNIT_M, file_recording, numeric_table, read_text, split_lines, to_lab
 
 #: canonical joint -> BVH joint names that carry it (first present wins); origin of that BVH joint
 _CANON = {
@@ -272,22 +272,10 @@ def read(path: Path, *, units: str | None = None, drop_tpose="auto", text: str |
         if i not in used:
             out[f"bvh:{j.name}"] = pts[i]
     time = np.arange(n) * dt
-    return Recording(
-        time=time,
-        joints=out,
-        name=path.stem,
-        source={
-            "format": "bvh",
-            "path": str(path),
-            "units": units,
-            "unit_m": UNIT_M[units],
-            "units_from": unit_how,
-            "up_axis": "y",
-            "frame_time_s": dt,
-            "dropped_frames": dropped,
-            "derived": {
-                "joints": "BVH joint origins by forward kinematics",
-                "chest": "centre-shoulder point (mid-point of the shoulder joints; seed eq 3)",
-            },
+    return file_recording(
+        path, "bvh", time, out, units, "y", units_from=unit_how, frame_time_s=dt, dropped_frames=dropped,
+        derived={
+            "joints": "BVH joint origins by forward kinematics",
+            "chest": "centre-shoulder point (mid-point of the shoulder joints; seed eq 3)",
         },
     )

@@ -13,7 +13,7 @@ import numpy as np
 from ...errors import MotionFormatError
 from ..recording import Recording
 from . import markers as mk
-from ._common import UNIT_M, check_time, numeric_table, read_text, split_lines, to_lab
+from ._common import check_time, file_recording, numeric_table, read_text, split_lines, to_lab
 
 # marker-name aliases per role (the Camargo/AddBiomechanics set and Plug-in Gait style names)
 _ROLES = {
@@ -102,18 +102,5 @@ def read(path: Path, *, up_axis: str = "y", text: str | None = None) -> Recordin
         derived["note"] = f"no joint centres: markers for {', '.join(missing)} not found"
     for n, v in m.items():
         joints[f"marker:{n}"] = v
-    return Recording(
-        time=time,
-        joints=joints,
-        name=path.stem,
-        source={
-            "format": "trc",
-            "path": str(path),
-            "units": units,
-            "unit_m": UNIT_M[units],
-            "up_axis": up_axis,
-            "nominal_rate_hz": rate,
-            "markers": names,
-            "derived": derived,
-        },
-    )
+    return file_recording(path, "trc", time, joints, units, up_axis, nominal_rate_hz=rate, markers=names,
+                          derived=derived)  # fmt: skip

@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 from ...errors import MotionFormatError
 from ..recording import Recording
 from . import markers as mk
-from ._common import UNIT_M, numeric_table, read_text, split_lines, to_lab
+from ._common import file_recording, numeric_table, read_text, split_lines, to_lab
 
 KINECT_RATE_HZ = 30.0
 #: assumption: the UI-PRMD Vicon files carry no time; 100 Hz is the rate we take for them
@@ -109,22 +109,12 @@ def read_kinect(path: Path, *, angles: Path | None = None, rate_hz: float = KINE
     joints = {name: pts[j] for j, name in enumerate(KINECT_JOINTS)}
     joints["pelvis"] = joints.pop("waist")
     joints["chest"] = 0.5 * (joints["shoulder_left"] + joints["shoulder_right"])
-    return Recording(
-        time=np.arange(n) / rate_hz,
-        joints=joints,
-        name=path.stem.replace("_positions", ""),
-        source={
-            "format": "uiprmd-kinect",
-            "path": str(path),
-            "angles_path": str(angles),
-            "units": "cm",
-            "unit_m": UNIT_M["cm"],
-            "up_axis": "y",
-            "nominal_rate_hz": rate_hz,
-            "derived": {
-                "joints": "forward kinematics of the waist position, bone offsets and Euler angles",
-                "chest": "centre-shoulder point (mid-point of the shoulder joints; seed eq 3)",
-            },
+    return file_recording(
+        path, "uiprmd-kinect", np.arange(n) / rate_hz, joints, "cm", "y", name=path.stem.replace("_positions", ""),
+        angles_path=str(angles), nominal_rate_hz=rate_hz,
+        derived={
+            "joints": "forward kinematics of the waist position, bone offsets and Euler angles",
+            "chest": "centre-shoulder point (mid-point of the shoulder joints; seed eq 3)",
         },
     )
 
@@ -145,19 +135,7 @@ def read_vicon(path: Path, *, rate_hz: float = VICON_RATE_HZ, text=None) -> Reco
     joints = {**low, **up}
     for name, v in m.items():
         joints[f"marker:{name}"] = v
-    return Recording(
-        time=np.arange(n) / rate_hz,
-        joints=joints,
-        name=path.stem.replace("_positions", ""),
-        source={
-            "format": "uiprmd-vicon",
-            "path": str(path),
-            "units": "mm",
-            "unit_m": UNIT_M["mm"],
-            "up_axis": "z",
-            "nominal_rate_hz": rate_hz,
-            "rate_assumed": True,
-            "markers": list(PIG_MARKERS),
-            "derived": {**d1, **d2},
-        },
+    return file_recording(
+        path, "uiprmd-vicon", np.arange(n) / rate_hz, joints, "mm", "z", name=path.stem.replace("_positions", ""),
+        nominal_rate_hz=rate_hz, rate_assumed=True, markers=list(PIG_MARKERS), derived={**d1, **d2},
     )
