@@ -431,7 +431,8 @@ class PA10:
     rail_travel_m: float = 2.0
     rail_speed_mps: float = 1.5
     rail_accel_mps2: float = 5.0
-    #: assumption (trajectories): rail jerk, reaches rail_accel_mps2 in 0.1 s
+    #: assumption (trajectories, pitch time scaling): rail jerk, reaches rail_accel_mps2 in 0.1 s (10 x the
+    #: acceleration per second, the same ratio as the arm joints' assumed jerk/acceleration)
     rail_jerk_mps3: float = 50.0
     rail_mass_kg: float = 15.0
 
@@ -468,9 +469,6 @@ class PitchBracket:
 
 
 PITCH_BRACKET = PitchBracket()
-#: assumption: jerk limit of the PA-10 rails for time scaling (10 x PA10_PARAMS.rail_accel_mps2 per second,
-#: the same ratio as the arm joints' assumed jerk/acceleration), m/s^3
-PA10_RAIL_JERK_MPS3 = 50.0
 
 
 # ---------------------------------------------------------------------------------------------------------

@@ -20,7 +20,7 @@ from ..errors import InputError, TrajectoryError
 from ..ik import IkSettings, PoseTracker
 from ..ik.reach import Pa10Reach
 from ..ik.sequence import TrackResult, track_sequence
-from ..params import PA10_PARAMS, PA10_RAIL_JERK_MPS3, PITCH_BRACKET
+from ..params import PA10_PARAMS, PITCH_BRACKET
 from .pitch_targets import PitchTargets
 
 __all__ = ["PitchEval", "StudyArm", "base_placement", "evaluate_pitch", "study_settings"]
@@ -65,7 +65,7 @@ class StudyArm:
         acc[self.rails :] = PA10_PARAMS.max_accel_rps2
         jerk[self.rails :] = PA10_PARAMS.max_jerk_rps3
         acc[: self.rails] = PA10_PARAMS.rail_accel_mps2
-        jerk[: self.rails] = PA10_RAIL_JERK_MPS3
+        jerk[: self.rails] = PA10_PARAMS.rail_jerk_mps3
         self.max_velocity = np.array(self.tracker.velocity_limits)
         self.max_acceleration = acc
         self.max_jerk = jerk
