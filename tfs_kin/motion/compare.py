@@ -49,6 +49,8 @@ def comparison(folder, heights=HEIGHTS_IN, seed: int = 0) -> list[dict]:
         ("cadence_spm", "steps/min"),
         ("knee_excursion_deg", "deg"),
         ("pelvis_bob_m", "m"),
+        ("knee_speed_ratio", "1"),
+        ("knee_relative_accel_mps2", "m/s^2"),
     ):
         row(f"gait {key}", unit, {h: gait[h][key] for h in heights}, [w[key] for w in walks], "5 walks (CMU, Camargo)")
     thigh = [stats.segment_lengths(load(folder / p))["thigh_left"]["median_m"] for p in WALKS]

@@ -98,6 +98,11 @@ def walk_stats(rec: Recording, moving_fraction: float = 0.5) -> dict[str, float]
       direction) per minute of steady walking.
     * ``knee_excursion_deg``: mean over sides of max - min knee flexion during steady walking.
     * ``pelvis_bob_m``: 95th - 5th percentile of the vertical pelvis motion minus its 0.5 Hz trend.
+    * ``knee_speed_ratio``: 95th percentile of the horizontal knee speed (knee low-passed at 6 Hz) during steady
+      walking over ``speed_mps`` (mean of both sides): how fast the knee swings for the walking speed.
+    * ``knee_relative_accel_mps2``: 95th percentile of the fore-aft acceleration of the knee relative to the
+      pelvis, both low-passed at 3 Hz as in the seed's preprocessing (mean of both sides): what the TFS's
+      horizontal axes must follow while the platform follows the torso.
     * ``turn_deg``: facing-yaw change from the first to the last 10 % of the steady (moving) samples;
       ``turn_rate_max_dps``: peak |yaw rate| with yaw low-passed at 1 Hz.
     """
@@ -120,6 +125,15 @@ def walk_stats(rec: Recording, moving_fraction: float = 0.5) -> dict[str, float]
     if all(f"{j}_{s}" in rec.joints for j in ("hip", "knee", "ankle") for s in ("left", "right")):
         exc = [np.ptp(_smooth(knee_flexion_deg(rec, s), fs, 6.0)[moving]) for s in ("left", "right")]
         out["knee_excursion_deg"] = float(np.mean(exc))
+        ratio, rel_acc = [], []
+        pelvis3 = _smooth(p, fs, 3.0)
+        for s in ("left", "right"):
+            vk = np.gradient(_smooth(rec.joint(f"knee_{s}"), fs, 6.0)[:, :2], t, axis=0)
+            ratio.append(np.percentile(np.linalg.norm(vk, axis=1)[moving], 95) / out["speed_mps"])
+            rel = np.sum((_smooth(rec.joint(f"knee_{s}"), fs, 3.0) - pelvis3)[:, :2] * heading, axis=1)
+            rel_acc.append(np.percentile(np.abs(np.gradient(np.gradient(rel, t), t))[moving], 95))
+        out["knee_speed_ratio"] = float(np.mean(ratio))
+        out["knee_relative_accel_mps2"] = float(np.mean(rel_acc))
     z = p[:, 2] - _smooth(p[:, 2], fs, 0.5)
     out["pelvis_bob_m"] = float(np.percentile(z[moving], 95) - np.percentile(z[moving], 5))
     if "hip_left" in rec.joints and "hip_right" in rec.joints:

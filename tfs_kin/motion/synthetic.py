@@ -6,12 +6,13 @@ The model is kinematic and small on purpose (docs/motion.md, "Synthetic model"):
   Winter, *Biomechanics and Motor Control of Human Movement*): hip height 0.530 H, knee 0.285 H, ankle 0.039 H,
   shoulder 0.818 H, upper arm 0.186 H, forearm 0.146 H; hip-centre spacing 0.105 H and shoulder-centre spacing
   0.200 H (assumptions for joint centres rather than bony breadths).
-* Every pose is built from a pelvis trajectory, a heading, two ankle trajectories and a trunk lean; each knee
-  follows by two-link inverse kinematics (thigh and shank of fixed length, knee bending forward), so segment
-  lengths are exact and knee flexion emerges from the geometry.
+* Every pose is built from a pelvis trajectory, a heading, two ankle trajectories and a trunk lean; in stance
+  each knee follows by two-link inverse kinematics (thigh and shank of fixed length, knee bending forward), so
+  segment lengths are exact and knee flexion emerges from the geometry.
 * Gait: a gait phase advances at the stride frequency; each foot is planted at heel strike a fixed fraction of
-  the stride ahead of its hip, stays planted through stance (60 % of the stride), lifts at the heel and swings
-  with a minimum-jerk path to the next footfall. The pelvis bobs twice per stride (lowest at double support)
+  the stride ahead of its hip, stays planted through stance (60 % of the stride) and rolls onto the toes. In
+  swing the leg moves by its joint angles (thigh and knee splines through the normal-gait swing peaks, see
+  :func:`_swing_legs`) to the next footfall. The pelvis bobs twice per stride (lowest at double support)
   and sways toward the stance leg; arms swing against the legs. Walks start from and end at a standstill.
 * Curvilinear walks follow a path of given curvature (arc, S-curve, turn of any angle); walking speed drops in
   tight turns so the lateral acceleration stays below ``lateral_accel_mps2`` (assumption: 2 m/s^2).
@@ -29,6 +30,7 @@ import math
 
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
+from scipy.interpolate import CubicSpline
 
 from ..errors import InputError
 from ..params import INCH
@@ -138,8 +140,101 @@ def _knee_ik(hip, ankle, forward, thigh, shank):
     return hip + x[:, None] * e + h[:, None] * fp, ankle
 
 
-def _assemble(body, pelvis, psi, ankle_l, ankle_r, lean, arm_l, arm_r, elbow_flex, sway_yaw=None):
-    """All joints from pelvis (N, 3), heading psi (N,), ankles, trunk lean (rad, forward +) and arm angles."""
+#: stride phases of toe-off and of the peak swing knee flexion (normal gait: ~60 % and ~72 %, Winter)
+_TOE_OFF_U = 0.6
+_PEAK_KNEE_U = 0.72
+#: swing peak of the thigh flexion (~85 % of the stride) and its retraction before heel strike (~3 deg), and the
+#: foot's clearance when the shank passes under the knee (assumptions from normal-gait curves, Winter)
+_PEAK_HIP_U = 0.85
+_HIP_RETRACT_RAD = math.radians(3.0)
+_SWING_CLEARANCE_M = 0.01
+#: how far an angle-driven swing may dip below the ankle's floor height before it is rejected (m): the
+#: clamped splines may land a few hundredths of a millimetre low
+_FLOOR_TOL_M = 5e-4
+
+
+def _leg_angles(hip, knee, ankle, fwd):
+    """Sagittal thigh angle theta (rad, from the downward vertical, forward +), knee flexion phi (rad) and the
+    lateral offsets (m, along the heading's left) of knee and ankle from the hip, per sample."""
+    up = np.array([0.0, 0.0, 1.0])
+    left = np.cross(up, fwd)
+    th, sh = knee - hip, ankle - knee
+    theta = np.arctan2(np.sum(th * fwd, axis=1), -th[:, 2])
+    sigma = np.arctan2(np.sum(sh * fwd, axis=1), -sh[:, 2])
+    return theta, theta - sigma, np.sum(th * left, axis=1), np.sum((ankle - hip) * left, axis=1)
+
+
+def _swing_legs(t, phase, hip, knee, ankle, fwd, body, peak_knee_rad):
+    """Replace each swing phase (stride phase u in [_TOE_OFF_U, 1)) of one leg by joint-angle motion.
+
+    The planted-foot construction (ankle path + two-link IK) is realistic in stance but not in swing, where an
+    ankle path of its own makes the knee flick forward late in swing (measured knee speed 2.5 x walking speed
+    vs 2.0-2.3 in the real walks, knee-to-pelvis acceleration 1.5 x). In swing the leg moves by its angles
+    instead, as a person's does: the thigh angle theta(t) is the cubic Hermite between its toe-off and
+    heel-strike values and rates (from the IK solution either side), and the knee flexion phi(t) the clamped
+    cubic spline through toe-off, the swing peak ``peak_knee_rad`` (per sample) at u = _PEAK_KNEE_U, and heel strike
+    (scipy.interpolate). Knee and ankle follow by forward kinematics in the vertical plane of the heading; their
+    small lateral offsets (pelvis sway) are blended between the two ends. Segment lengths stay exact, and the
+    foot lands where the IK put it, so stance is unchanged. A swing whose angle motion would put the ankle more
+    than _FLOOR_TOL_M below the floor keeps the ankle-path construction (none in the shipped walks; tests).
+    """
+    theta, phi, lat_k, lat_a = _leg_angles(hip, knee, ankle, fwd)
+    u = phase - np.floor(phase)
+    in_swing = u >= _TOE_OFF_U
+    knee, ankle = knee.copy(), ankle.copy()
+    up = np.array([0.0, 0.0, 1.0])
+    left = np.cross(up, fwd)
+    idx = np.flatnonzero(in_swing)
+    if idx.size == 0:
+        return knee, ankle
+    breaks = np.flatnonzero(np.diff(idx) > 1)
+    for seg in np.split(idx, breaks + 1):
+        a, b = seg[0] - 1, seg[-1] + 1  # last stance sample before, first stance sample after
+        if a < 1 or b >= t.size - 1:
+            continue  # a swing cut by the recording's ends keeps the ankle-path construction
+        ta, tb = t[a], t[b]
+        rate = lambda x, i: (x[i + 1] - x[i - 1]) / (t[i + 1] - t[i - 1])  # noqa: E731
+        ts = t[a : b + 1]
+        # the thigh: flexes to its swing peak at u = _PEAK_HIP_U and retracts a little onto the footfall; the peak
+        # is at least what lets the shank pass under the knee with the foot _SWING_CLEARANCE_M above the floor
+        tq = ta + (tb - ta) * (_PEAK_HIP_U - _TOE_OFF_U) / (1.0 - _TOE_OFF_U)
+        hz = float(np.interp(tq, t, hip[:, 2]))
+        c = (hz - body.ankle_z - _SWING_CLEARANCE_M - body.shank) / body.thigh
+        clear = math.acos(min(max(c, -1.0), 1.0))
+        tpk = max(theta[b] + _HIP_RETRACT_RAD, clear + math.radians(2.0))
+        ends = ((1, rate(theta, a)), (1, rate(theta, b)))
+        th = CubicSpline([ta, tq, tb], [theta[a], tpk, theta[b]], bc_type=ends)(ts)
+        # the swing peak: at u = _PEAK_KNEE_U of this stride, never below either end's flexion
+        tp = ta + (tb - ta) * (_PEAK_KNEE_U - _TOE_OFF_U) / (1.0 - _TOE_OFF_U)
+        pk = max(float(np.interp(tp, t, peak_knee_rad)), phi[a], phi[b])
+        ph = CubicSpline([ta, tp, tb], [phi[a], pk, phi[b]], bc_type=((1, rate(phi, a)), (1, rate(phi, b))))(ts)
+        w = _minjerk((ts - ta) / (tb - ta))
+        lk = lat_k[a] + w * (lat_k[b] - lat_k[a])
+        la = lat_a[a] + w * (lat_a[b] - lat_a[a])
+        f, lf = fwd[a : b + 1], left[a : b + 1]
+        # each segment leans sideways by the angle its lateral offset gives, so its length stays exact
+        sk = np.clip(lk / body.thigh, -1.0, 1.0)
+        ss = np.clip((la - lk) / body.shank, -1.0, 1.0)
+        ck, cs = np.sqrt(1.0 - sk * sk), np.sqrt(1.0 - ss * ss)
+        sg = th - ph
+        d1 = ck[:, None] * (np.sin(th)[:, None] * f - np.cos(th)[:, None] * up) + sk[:, None] * lf
+        d2 = cs[:, None] * (np.sin(sg)[:, None] * f - np.cos(sg)[:, None] * up) + ss[:, None] * lf
+        k_new = hip[a : b + 1] + body.thigh * d1
+        a_new = k_new + body.shank * d2
+        if np.min(a_new[:, 2]) < body.ankle_z - _FLOOR_TOL_M:
+            # a swing this short and flat (the last strides of a walk slowing to a stop) cannot pass the shank
+            # under the knee without the foot going through the floor: keep the ankle-path construction
+            continue
+        knee[a + 1 : b] = k_new[1:-1]
+        ankle[a + 1 : b] = a_new[1:-1]
+    return knee, ankle
+
+
+def _assemble(body, pelvis, psi, ankle_l, ankle_r, lean, arm_l, arm_r, elbow_flex, sway_yaw=None, swing=None):
+    """All joints from pelvis (N, 3), heading psi (N,), ankles, trunk lean (rad, forward +) and arm angles.
+
+    ``swing``: optional ``(t, phase_left, phase_right, peak_knee_rad (N,))`` of a walk: the swing phases of the legs
+    are then driven by joint angles (:func:`_swing_legs`) instead of the ankle path."""
     fwd, left = _heading_frame(psi)
     up = np.array([0.0, 0.0, 1.0])
     # pelvis / trunk axial rotation about the heading (counter-rotating)
@@ -148,6 +243,10 @@ def _assemble(body, pelvis, psi, ankle_l, ankle_r, lean, arm_l, arm_r, elbow_fle
     hip_r = pelvis - body.hip_half * left_p
     knee_l, ankle_l = _knee_ik(hip_l, ankle_l, fwd, body.thigh, body.shank)
     knee_r, ankle_r = _knee_ik(hip_r, ankle_r, fwd, body.thigh, body.shank)
+    if swing is not None:
+        t_s, ph_l, ph_r, peak = swing
+        knee_l, ankle_l = _swing_legs(t_s, ph_l, hip_l, knee_l, ankle_l, fwd, body, peak)
+        knee_r, ankle_r = _swing_legs(t_s, ph_r, hip_r, knee_r, ankle_r, fwd, body, peak)
     trunk_dir = np.sin(lean)[:, None] * fwd + np.cos(lean)[:, None] * up
     chest = pelvis + body.trunk * trunk_dir
     fwd_t, left_t = _heading_frame(psi - sway_yaw) if sway_yaw is not None else (fwd, left)
@@ -293,7 +392,10 @@ def _walk(t, body, rng, opts):
     elbow = np.radians(opts["elbow_deg"]) + 0.5 * arm * (1.0 - np.cos(2.0 * np.pi * phase_l))
     yaw_sway = np.radians(opts["pelvis_rotation_deg"]) * amp * np.cos(2.0 * np.pi * phase_l)
     lean = np.full(t.size, np.radians(opts["lean_deg"])) * amp
-    joints = _assemble(body, pelvis, psi, ankles["left"], ankles["right"], lean, arm_l, -arm_l, elbow, yaw_sway)
+    peak = np.radians(opts["swing_knee_deg"]) * amp  # shorter, slower strides flex the knee less
+    swing = (t, phase_l, phase_l + 0.5, peak)
+    joints = _assemble(body, pelvis, psi, ankles["left"], ankles["right"], lean, arm_l, -arm_l, elbow, yaw_sway,
+                       swing=swing)  # fmt: skip
     extra = {"heading_rad": psi, "path_s_m": s, "speed_mps": v_eff, "phase_left": phase_l}
     return joints, extra
 
@@ -438,6 +540,7 @@ _DEFAULTS = {
         "s_period_m": 6.0,
         "lateral_accel_mps2": 2.0,
         "stance_knee_deg": 10.0,
+        "swing_knee_deg": 67.0,
         "bob_m": 0.040,
         "sway_m": 0.020,
         "heel_strike_lead": 0.27,
