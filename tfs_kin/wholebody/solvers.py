@@ -30,6 +30,9 @@ BIG = 1e30
 class _Packed:
     """Common helpers: bounds packed as ``bl = [lo; -BIG]``, ``bu = [hi; h]`` (one row block per constraint)."""
 
+    #: the tracker's compiled tick may skip this back-end when the unconstrained minimiser is feasible
+    shortcut = False
+
     def __init__(self, n: int, g_rows: np.ndarray):
         self.G = np.ascontiguousarray(g_rows, dtype=float)
         self._n = n
@@ -52,6 +55,7 @@ class DaqpBackend(_Packed):
     states DAQP leaves in ``sense`` warm-start the next tick."""
 
     name = "daqp"
+    shortcut = True
 
     def __init__(self, n: int, g_rows: np.ndarray, primal_tol: float = 1e-10):
         import daqp

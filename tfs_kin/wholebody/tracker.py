@@ -9,6 +9,11 @@ See docs/wholebody.md for the QP written out in full. In short, each tick solves
 
 over ``u = [vx, vy, wz, v_rx, v_lx, v_rz, v_lz]``, then passes the platform twist t through the wheels'
 ``SteeringLimiter`` (re-solving the axes when the wheels cannot realise the twist yet).
+
+Two implementations of one tick: the compiled one (:mod:`tfs_kin.wholebody.kernels`, used whenever
+``fast_path`` is True) and the generic one (:meth:`WholeBodyTracker._step_reference`: the task and constraint
+objects called one by one, Pinocchio kinematics), which is its reference in the tests and runs for custom task
+objects or without numba.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import pinocchio as pin
 from ..errors import InputError, ModelError
 from ..params import GEOMETRY, LIMITS, WHEEL, AxisLimits
 from ..validation import finite_scalar
+from . import kernels as K
 from .constraints import Alignment, AxisBoxLimits, PlatformLimits, Steering
 from .context import TickContext
 from .layout import NU, NZ, Layout
@@ -55,6 +61,10 @@ class TrackerStatus:
 
 _ZERO3 = (0.0, 0.0, 0.0)
 _ndarray = np.ndarray
+_SHAPE3 = (3,)
+_f64 = np.float64
+_F64_DTYPE = np.dtype(np.float64)  # the descriptor of ordinary float64 arrays (an identity test is cheapest)
+_STRIDE = (8,)
 
 
 def _floats3(value) -> tuple[float, float, float]:
@@ -63,6 +73,19 @@ def _floats3(value) -> tuple[float, float, float]:
         value = value.tolist()
     a, b, c = value
     return (float(a), float(b), float(c))
+
+
+def _vec3(value, buf: np.ndarray) -> np.ndarray:
+    """``value`` itself when it is a contiguous float64 (3,) array (what the kernels take), else ``buf`` filled
+    with its three numbers through :func:`_floats3` (a scalar, a wrong length or a non-number raises
+    TypeError/ValueError). ``None`` gives zeros."""
+    if type(value) is _ndarray and value.dtype is _F64_DTYPE and value.shape == _SHAPE3 and value.strides == _STRIDE:
+        return value
+    if value is None:
+        buf[:] = 0.0
+    else:
+        buf[0], buf[1], buf[2] = _floats3(value)
+    return buf
 
 
 def _channel_terms(channel) -> dict:
@@ -110,6 +133,15 @@ class WholeBodyTracker:
         returns) whose saturation bounds the platform acceleration, ``|a + b v| <= C u_sat``. None (default):
         the MIWD drive speed/acceleration limits alone (see docs: the seed's identified platform fit is a
         closed-loop model whose top speed C u_sat / b = 0.57 m/s is below the planning speed).
+
+    Attributes
+    ----------
+    fast_path : bool
+        The compiled tick is in use; set it False to force the generic path (``fast_path_reason`` says why it
+        is False after construction: numba missing, custom task objects, or a model the closed-form kinematics
+        does not fit).
+    unconstrained_shortcut : bool
+        See the property.
     """
 
     def __init__(
@@ -199,10 +231,16 @@ class WholeBodyTracker:
         g_plat = self.platform_limits.rows()
         self._G = np.zeros((g_plat.shape[0], NZ))
         self._G[:, :3] = g_plat
-        # packed bounds shared with the back-end: bl = [zlo; -BIG], bu = [zhi; h]
-        self._bl = np.empty(NZ + g_plat.shape[0])
-        self._bu = np.empty(NZ + g_plat.shape[0])
+        # one workspace shared by both paths and the back-end (layout: tfs_kin.wholebody.kernels):
+        # H, g, packed bounds bl = [zlo; -BIG], bu = [zhi; h], then the tick state (u of the last tick, ...)
+        m = g_plat.shape[0]
+        self._m = m
+        self._W = W = np.zeros(K.w_size(m))
+        self._st = st = K.w_state(m)
+        self._bl = W[K.W_BL : K.W_BL + NZ + m]
+        self._bu = W[K.W_BL + NZ + m : K.W_BL + 2 * (NZ + m)]
         self._bl[NZ:] = -1e30
+        self._u = W[st + K.S_U : st + K.S_U + NU]  # the decision of the last tick (u_prev of the next)
         self._zlo, self._zhi, self._h = self._bl[:NZ], self._bu[:NZ], self._bu[NZ:]
         self.solver_name = solver
         self.backend = make_backend(solver, NZ, self._G)
@@ -243,11 +281,121 @@ class WholeBodyTracker:
         self._g = np.zeros(NZ)
         self._radius = float(WHEEL.radius_m)
         self.last_wheels = None
-        self.last_twist = np.zeros(3)
         self._status_raw = ("ok", False, True, (0.0, 0.0), (0.0, 0.0, 0.0), "")
+        self._status_fast = False
         self.counts = dict.fromkeys(MODES, 0)
         self.counts["steering_limited"] = 0
         self.counts["unreachable"] = 0
+        self._in_buf = np.zeros((4, 3))  # copies of inputs that are not float64 (3,) arrays
+        self._zero3 = np.zeros(3)
+        self._no_wheels = np.zeros(0)
+        self.fast_path, self.fast_path_reason = self._init_kernels(tfs, g_plat)
+
+    # ------------------------------------------------------------------------------------------------------
+    def _init_kernels(self, tfs, g_plat) -> tuple[bool, str]:
+        """Constants of the compiled tick (:mod:`tfs_kin.wholebody.kernels`); (False, reason) when the generic
+        path must run instead: numba missing, task objects other than the stock classes, or a model whose
+        source/detector kinematics is not the planar + prismatic chain the closed form assumes (checked
+        against Pinocchio on random configurations, 1e-11 m)."""
+        if not K.HAVE_NUMBA:
+            return False, "numba unavailable (or TFS_KIN_NO_JIT set): generic path"
+        stock = (
+            (self.beam, BeamTask),
+            (self.platform, PlatformTask),
+            (self.posture, PostureTask),
+            (self.smoothness, SmoothnessTask),
+        )
+        if any(type(t) is not cls for t, cls in stock):
+            return False, "custom task objects: generic path"
+        lay, model, data = self.layout, self.model, self.data
+        # constant offsets c_f and axis directions a_fj in base_link: the base at the origin, axes at 0
+        qz = tfs.neutral().copy()
+        r = lay.root_q
+        qz[r : r + 4] = (0.0, 0.0, 1.0, 0.0)
+        qz[lay.axis_q] = 0.0
+        pin.framesForwardKinematics(model, data, qz)
+        kin = np.zeros((2, 5, 3))
+        for f, fid in enumerate((self._fid_src, self._fid_det)):
+            kin[f, 0] = data.oMf[fid].translation
+            jac = pin.computeFrameJacobian(model, data, qz, fid, self._lwa)
+            kin[f, 1:] = jac[:3, lay.axis_v].T
+        ac = np.vstack((self.platform._a, self.posture._a, self.smoothness._a))
+        anc = ac @ self._Nneg
+        hc = anc.T @ anc
+        n_w = len(self.platform_limits.wheel_xy)
+        blocks = [kin.ravel(), ac.ravel(), anc.ravel(), hc.ravel(), g_plat.ravel(), self._bu[NZ:].copy()]
+        offsets = np.cumsum([K.P_SIZE] + [len(x) for x in blocks[:-1]])
+        P = np.zeros(K.P_SIZE + sum(len(x) for x in blocks))
+        for off, blk in zip(offsets, blocks, strict=True):
+            P[off : off + len(blk)] = blk
+        al, pl, beam, plat, post = self.axis_limits, self.platform_limits, self.beam, self.platform, self.posture
+        P[K.P_DT] = self.dt
+        P[K.P_BEAM_SW] = beam._sw
+        P[K.P_BEAM_K] = min(beam.gain * self.dt, 1.0) / self.dt
+        P[K.P_BEAM_MAX] = beam.max_correction_mps
+        P[K.P_PLAT_D : K.P_PLAT_D + 2] = plat._d
+        P[K.P_PLAT_SW : K.P_PLAT_SW + 3] = plat._w_list
+        P[K.P_PLAT_GAIN], P[K.P_PLAT_HGAIN] = plat.gain, plat.heading_gain
+        P[K.P_POST_GAIN] = post.gain
+        P[K.P_POST_SW : K.P_POST_SW + 4] = post._w_list
+        P[K.P_POST_MID : K.P_POST_MID + 4] = post._mid_list
+        P[K.P_SMOOTH_SW] = self.smoothness._sw
+        P[K.P_AX_LO : K.P_AX_LO + 4] = al._lo
+        P[K.P_AX_HI : K.P_AX_HI + 4] = al._hi
+        P[K.P_AX_V : K.P_AX_V + 4] = al._v
+        P[K.P_AX_A : K.P_AX_A + 4] = al._a
+        P[K.P_PL_SAT], P[K.P_PL_DAMP] = pl.saturation_accel_mps2, pl.damping_per_s
+        P[K.P_PL_ACC], P[K.P_PL_SPEED] = pl.accel_mps2, pl.speed_mps
+        P[K.P_PL_YAW_ACC], P[K.P_PL_YAW_RATE] = pl.yaw_accel_rps2, pl.yaw_rate_rps
+        P[K.P_INV_RADIUS] = 1.0 / self._radius
+        P[K.P_SHORTCUT] = 1.0 if getattr(self.backend, "shortcut", False) else 0.0
+        ints = np.zeros(K.I_STEER + 3 * n_w, dtype=np.int64)
+        ints[K.I_ROOT_Q] = r
+        ints[K.I_AXIS_Q : K.I_AXIS_Q + 4] = lay.axis_q
+        ints[K.I_U_COLS : K.I_U_COLS + NU] = lay.u_cols
+        ints[K.I_M], ints[K.I_ACC0], ints[K.I_NW] = self._m, 8 + 8 * n_w, n_w
+        ints[K.I_OFF_KIN : K.I_OFF_H0 + 1] = offsets
+        ints[K.I_N_CONST] = ac.shape[0]
+        ints[K.I_STEER : K.I_STEER + 3 * n_w] = np.concatenate((lay.steer_q, lay.steer_v, lay.drive_v))
+        self._P, self._I = P, ints
+        self._Hk = self._W[K.W_H : K.W_H + NZ * NZ].reshape(NZ, NZ)
+        self._gk = self._W[K.W_G : K.W_G + NZ]
+        # the closed form must reproduce Pinocchio on this model (else: generic path)
+        rng = np.random.default_rng(0)
+        out = np.empty((2, 4, NU))
+        lo, hi = self.hard_travel_m
+        worst = 0.0
+        for _ in range(8):
+            q = tfs.neutral().copy()
+            yaw = rng.uniform(-np.pi, np.pi)
+            q[r : r + 4] = (*rng.uniform(-5.0, 5.0, 2), math.cos(yaw), math.sin(yaw))
+            q[lay.axis_q] = rng.uniform(lo, hi)
+            K.kinematics(q, P, ints, out)
+            pin.framesForwardKinematics(model, data, q)
+            for f, fid in enumerate((self._fid_src, self._fid_det)):
+                jac = pin.computeFrameJacobian(model, data, q, fid, self._lwa)[:3, lay.u_cols]
+                worst = max(worst, float(np.abs(out[f, 0, :3] - data.oMf[fid].translation).max()))
+                worst = max(worst, float(np.abs(out[f, 1:] - jac).max()))
+        if not worst <= 1e-11:
+            return False, f"closed-form kinematics differs from Pinocchio by {worst:.3g} on this model: generic path"
+        return True, ""
+
+    @property
+    def unconstrained_shortcut(self) -> bool:
+        """True when the compiled tick takes the unconstrained minimiser without calling the solver whenever it
+        satisfies every inequality (then it is the QP's unique solution). On for "daqp" and "kkt"; off for the
+        other back-ends, so that "osqp"/"qpsolvers:*" really run their solver every tick. Settable."""
+        return self.fast_path and bool(self._P[K.P_SHORTCUT])
+
+    @unconstrained_shortcut.setter
+    def unconstrained_shortcut(self, on: bool) -> None:
+        if self.fast_path:
+            self._P[K.P_SHORTCUT] = 1.0 if on else 0.0
+
+    @property
+    def last_twist(self) -> np.ndarray:
+        """Platform twist (vx, vy, wz) of the last tick, base frame (m/s, m/s, rad/s); a copy."""
+        return self._u[:3].copy()
 
     # ------------------------------------------------------------------------------------------------------
     def reset(self, velocity=None, q=None) -> None:
@@ -265,8 +413,8 @@ class WholeBodyTracker:
                 raise InputError(f"reset: velocity must have shape ({NU},) or ({self.layout.nv},), got {vel.shape}")
             if not np.all(np.isfinite(u)):
                 raise InputError("reset: velocity contains NaN or inf")
+        self._u[:] = u
         self._ctx.u_prev = [float(x) for x in u]
-        self.last_twist = u[:3].copy()
         if q is not None and self.steering is not None:
             qa = self.robot.check_q(q)
             sq = self.layout.steer_q
@@ -285,8 +433,15 @@ class WholeBodyTracker:
     def status(self) -> TrackerStatus:
         """:class:`TrackerStatus` of the last step."""
         raw = self._status_raw
+        img = raw[3]
+        if self._status_fast:  # the compiled tick left its scalars in the workspace
+            W, st, ctx = self._W, self._st, self._ctx
+            img = (float(W[st + K.S_EX]), float(W[st + K.S_EZ]))
+            ctx.base_xy = (float(W[st + K.S_X]), float(W[st + K.S_Y]))
+            ctx.cos, ctx.sin, ctx.yaw = float(W[st + K.S_C]), float(W[st + K.S_S]), float(W[st + K.S_YAW])
+            ctx.torso = tuple(W[st + K.S_TORSO : st + K.S_TORSO + 3].tolist())
         perr = raw[4] if raw[4] is not None else self.platform.errors(self._ctx)
-        return TrackerStatus(raw[0], raw[1], raw[2], raw[3], perr, raw[5])
+        return TrackerStatus(raw[0], raw[1], raw[2], img, perr, raw[5])
 
     def report(self) -> dict:
         """Counts of ticks per mode ("ok", "relaxed", "braking") and of steering-limited / unreachable ticks."""
@@ -312,6 +467,94 @@ class WholeBodyTracker:
         convention), the axis rates, and the steer/drive rates of the wheel commands in :attr:`last_wheels`.
         Alignment equalities and every limit hold; see :attr:`status` for fallbacks. InputError on bad input.
         """
+        if not self.fast_path:
+            return self._step_reference(q, joint_target, torso, joint_velocity, torso_velocity)
+        # --- inputs (validated here once; finiteness and the unit (cos, sin) inside the kernel) -------------
+        try:
+            q = np.ascontiguousarray(q, dtype=_f64)
+        except (TypeError, ValueError):
+            raise InputError(f"WholeBodyTracker.step: q must be {self.layout.nq} numbers, got {q!r}") from None
+        if q.shape != self._q_shape:
+            raise InputError(f"WholeBodyTracker.step: q must have shape ({self.layout.nq},), got {q.shape}")
+        # float64 (3,) arrays go to the kernel as they are (the common case); anything else is copied
+        jt, tor, jv, tv = joint_target, torso, joint_velocity, torso_velocity
+        arr, f64, s3, s8 = _ndarray, _F64_DTYPE, _SHAPE3, _STRIDE
+        try:
+            if not (type(jt) is arr and jt.dtype is f64 and jt.shape == s3 and jt.strides == s8):
+                jt = _vec3(jt, self._in_buf[0])
+            if not (type(tor) is arr and tor.dtype is f64 and tor.shape == s3 and tor.strides == s8):
+                tor = _vec3(tor, self._in_buf[1])
+            if not (type(jv) is arr and jv.dtype is f64 and jv.shape == s3 and jv.strides == s8):
+                jv = _vec3(jv, self._in_buf[2])
+            if not (type(tv) is arr and tv.dtype is f64 and tv.shape == s3 and tv.strides == s8):
+                tv = _vec3(tv, self._in_buf[3])
+        except (TypeError, ValueError):
+            self._bad_shape(joint_target, torso, joint_velocity, torso_velocity)
+        W, P, ints = self._W, self._P, self._I
+        code = K.assemble(q, jt, tor, jv, tv, P, ints, W)
+        if code < 0:
+            self._bad_value(code, q, (jt, tor, jv, tv))
+        mode, message = "ok", ""
+        if code & K.RELAXED:
+            mode, message = "relaxed", "alignment drift correction limited by the axis limits"
+        solved = True
+        if code & K.CONFLICT:
+            mode, message = "braking", "hard limits conflict (a state that cannot stop within its limits)"
+            solved = False
+        elif not code & K.SOLVED:
+            H, g, bl, bu = self._Hk, self._gk, self._bl, self._bu
+            z, ok = self.backend.solve_packed(H, g, bl, bu)
+            if not ok and self._rescue is not self.backend:
+                z, ok = self._rescue.solve_packed(H, g, bl, bu)
+                mode, message = "relaxed", f"{self.backend.name} failed; solved by daqp"
+            if not (ok and K.expand(np.ascontiguousarray(z, dtype=_f64), W, self._m)):
+                mode, message, solved = "braking", "no QP solver succeeded", False
+        u = self._u
+        if not solved:
+            tw = self.platform_limits.brake(u[:3].copy(), self.dt)
+            ax = self.axis_limits.brake(u[3:].copy(), self.dt)
+            vh, vv = 0.5 * float(ax[0] + ax[1]), 0.5 * float(ax[2] + ax[3])
+            u[:] = (float(tw[0]), float(tw[1]), float(tw[2]), vh, vh, vv, vv)
+        # --- wheels and output --------------------------------------------------------------------------
+        v = np.zeros(self.layout.nv)
+        if self.steering is not None:
+            states, achieved = self.steering.limiter.step(tuple(u[:3].tolist()))
+            self.last_wheels = states
+            flags = K.finish(
+                q, W, P, ints, np.asarray(achieved, dtype=_f64), np.asarray(states.angles, dtype=_f64),
+                np.asarray(states.speeds, dtype=_f64), True, solved, v,
+            )
+        else:
+            flags = K.finish(q, W, P, ints, self._zero3, self._no_wheels, self._no_wheels, False, solved, v)
+        steering_limited, reachable = bool(flags & K.STEERING_LIMITED), bool(flags & K.REACHABLE)
+        self._status_raw = (mode, steering_limited, reachable, None, None, message)
+        self._status_fast = True
+        counts = self.counts
+        counts[mode] += 1
+        if steering_limited:
+            counts["steering_limited"] += 1
+        if not reachable:
+            counts["unreachable"] += 1
+        return v
+
+    def _bad_shape(self, joint_target, torso, joint_velocity, torso_velocity):
+        raise InputError(
+            "WholeBodyTracker.step: joint_target, torso, joint_velocity and torso_velocity must be 3 numbers "
+            f"each, got {joint_target!r}, {torso!r}, {joint_velocity!r}, {torso_velocity!r}"
+        ) from None
+
+    def _bad_value(self, code: int, q: np.ndarray, vals):
+        """The InputError of a kernel's negative return code (same messages as the generic path)."""
+        if code == K.BAD_ROTATION:
+            r = self.layout.root_q
+            raise InputError(f"WholeBodyTracker.step: planar joint (cos, sin) not unit length ({q[r + 2]}, {q[r + 3]})")
+        names = ("joint_target", "torso", "joint_velocity", "torso_velocity")
+        bad = [n for n, val in zip(names, vals, strict=True) if not np.all(np.isfinite(val))]
+        raise InputError(f"WholeBodyTracker.step: NaN or infinite values in {', '.join(bad) or 'q'}")
+
+    def _step_reference(self, q, joint_target, torso, joint_velocity=None, torso_velocity=None) -> np.ndarray:
+        """:meth:`step` on the generic path: the task and constraint objects called one by one (the reference
+        of the compiled kernels, and the path for custom task objects or without numba)."""
         lay, ctx, dt = self.layout, self._ctx, self.dt
         # --- inputs -------------------------------------------------------------------------------------
         q = np.asarray(q, dtype=float)
@@ -351,6 +594,7 @@ class WholeBodyTracker:
         ctx.J_source = np.dot(J_src[:3], self._select, out=self._Js)  # columns of u, as a product (cheaper)
         ctx.J_detector = np.dot(J_det[:3], self._select, out=self._Jd)
         ctx.target, ctx.torso, ctx.target_velocity, ctx.torso_velocity = tgt, tor, tv, wv
+        ctx.u_prev = self._u.tolist()  # the last decision, whichever path computed it
 
         # --- cost: sum ||A u - b||^2 with u = N z + u0 -------------------------------------------------
         for fill, a_rows, b_rows in self._fills:
@@ -436,7 +680,7 @@ class WholeBodyTracker:
                     u[3:] = [vh + 0.5 * dx, vh - 0.5 * dx, vv + 0.5 * dz, vv - 0.5 * dz]
                 u[0], u[1], u[2] = ax_, ay_, aw_
         ctx.u_prev = u
-        self.last_twist = np.array(u[:3])
+        self._u[:] = u
 
         # --- output -------------------------------------------------------------------------------------
         v = np.zeros(lay.nv)
@@ -458,6 +702,7 @@ class WholeBodyTracker:
             al._lo[1] <= ex + qa[1] <= al._hi[1] and al._lo[3] <= ez + qa[3] <= al._hi[3]
         )
         self._status_raw = (mode, steering_limited, reachable, (float(ex), float(ez)), None, message)
+        self._status_fast = False
         self.counts[mode] += 1
         if steering_limited:
             self.counts["steering_limited"] += 1
