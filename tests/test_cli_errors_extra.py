@@ -32,9 +32,8 @@ def test_sweep_jobs_zero(tmp_path, capsys):
     assert_one_line_error(["sweep", cfg, "--jobs", "0", "--out", tmp_path / "out"], capsys)
 
 
-# tfs_kin/cli/linear.py and tfs_kin/cli/pitch.py have no --inject option although SPEC section 11 says "studies
-# also take --inject FAULT@SECONDS" and issue 10 item 2 asks for fault injection in every study: argparse rejects
-# the option ("unrecognized arguments"). Should: accept --inject and, for a malformed one, exit 2 with one line.
+# SPEC section 11: "studies also take --inject FAULT@SECONDS" (issue 10 item 2): linear and pitch accept the
+# option, and a malformed one exits 2 with one line.
 @pytest.mark.parametrize("cmd", ["linear", "pitch"])
 def test_inject_exists_and_bad_inject_is_one_line(capsys, cmd):
     code, lines = run_cli([cmd, "--inject", "fire@1"], capsys)

@@ -15,14 +15,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from .atomic import atomic_write
 
 SCHEMA = "tfs-kin/1"
 
@@ -82,25 +80,15 @@ class StudyResult:
 
 
 def write_json(result: StudyResult | dict, path) -> Path:
-    """Write ``result`` as JSON to ``path`` atomically (temp file + rename), creating parent folders."""
-    path = Path(path)
+    """Write ``result`` as JSON to ``path`` atomically (:func:`tfs_kin.atomic.atomic_write`)."""
     data = result.to_dict() if isinstance(result, StudyResult) else _plain(result)
-    try:  # an unwritable path (a file as folder, a folder as file, no permission) is a typed error
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    except OSError as exc:
-        raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "w", encoding="utf-8") as fh:
             json.dump(data, fh, indent=2, sort_keys=False, allow_nan=False)
             fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException as exc:
-        Path(tmp).unlink(missing_ok=True)
-        if isinstance(exc, OSError):
-            raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
-        raise
-    return path
+
+    return atomic_write(path, write)
 
 
 def _fmt(value) -> str:

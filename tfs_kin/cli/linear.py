@@ -70,9 +70,8 @@ def run(args) -> int:
         raise InputError(f"--closed-loop-kp must be a finite gain > 0 V/m, got {args.closed_loop_kp}")
     if args.identify:
         return _identify(args)
-    if not (args.noise_mm >= 0 and args.quantization_um >= 0 and math.isfinite(args.noise_mm)
-            and math.isfinite(args.quantization_um)):  # fmt: skip
-        raise InputError("--noise-mm and --quantization-um must be finite and >= 0")
+    if not (0 <= args.noise_mm <= 100 and 0 <= args.quantization_um <= 1e5):
+        raise InputError("--noise-mm must be within 0..100 mm and --quantization-um within 0..1e5 um")
     opts = dict(
         experiment=args.experiment, horizontal=args.horizontal, height_in=args.height_in, seed=args.seed,
         alignment_kind=args.alignment, controller=args.controller, noise_std_m=args.noise_mm * 1e-3,

@@ -39,11 +39,14 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from ..errors import InputError
     from ..viz import LiveViewer, add_robot, set_camera, write_scene_html
 
     robot = load_robot(args.robot)
     camera, target = CAMERAS[robot.kind]
-    if args.static:
+    if args.static is not None:
+        if not args.static.strip():
+            raise InputError("--static needs a file name (PATH.html)")
         path = write_scene_html(args.static, robot, camera=camera, camera_target=target)
         print(f"wrote {path}")
         return 0

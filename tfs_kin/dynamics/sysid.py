@@ -25,10 +25,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import linalg, optimize
 
-from ..errors import InputError
+from ..errors import InfeasibleError, InputError
 from ..params import SATURATION_V, STRIBECK
 from ..validation import choice, finite_array, increasing_time
 
+#: sanity bounds of identification data: positions (m) and inputs (V, or m for closed-loop references)
+_MAX_POSITION_M = 100.0
+_MAX_INPUT = 1000.0
 MODELS = ("simple", "bidirectional", "stribeck")
 
 
@@ -141,6 +144,11 @@ def _fit(model, t, inp, x, x0, closed_loop, start):
     x = finite_array(x, "x", (t.size,))
     if t.size < 10:
         raise InputError("identification needs at least 10 samples")
+    # units sanity: a TFS channel moves metres and is driven by +-10 V (closed loop: references in m)
+    for name, arr, bound in (("x", x, _MAX_POSITION_M), ("input", inp, _MAX_INPUT)):
+        if np.max(np.abs(arr)) > bound:
+            raise InputError(f"identification data: |{name}| reaches {np.max(np.abs(arr)):.3g}, beyond {bound:g} "
+                             "(wrong units? positions in m, voltages in V)")  # fmt: skip
     n_par = {"simple": 2, "bidirectional": 3, "stribeck": 5}[model]
     if start is None and model == "stribeck":
         # staged like the seed (simple -> bidirectional -> advanced): start from the bidirectional fit
@@ -162,7 +170,11 @@ def _fit(model, t, inp, x, x0, closed_loop, start):
     sol = optimize.least_squares(resid, theta0, bounds=(lower, np.inf), x_scale="jac", xtol=1e-12, ftol=1e-12)
     params = _params_from_theta(model, sol.x)
     yhat = simulate_channel(t, inp, params, x_init, closed_loop=closed_loop)
-    return Identification(model, params, fit_report(x, yhat), bool(sol.success))
+    report = fit_report(x, yhat)
+    if not (np.all(np.isfinite(sol.x)) and np.all(np.isfinite(yhat))
+            and all(np.isfinite(v) for v in report.values() if isinstance(v, float))):  # fmt: skip
+        raise InfeasibleError(f"identification of the {model!r} model failed: the fitted response is not finite")
+    return Identification(model, params, report, bool(sol.success))
 
 
 def fit_open_loop(t, u, x, model: str = "simple", *, x0=None, start=None) -> Identification:

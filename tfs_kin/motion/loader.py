@@ -85,6 +85,8 @@ def load(path, trial: int | str = 0, *, format: str | None = None, **options) ->
                 return r
         raise InputError(f"{Path(path).name}: no trial {trial!r}; available: {', '.join(r.name for r in recs)}")
     try:
+        if isinstance(trial, bool) or int(trial) < 0:  # no Python negative indexing of trials
+            raise IndexError(trial)
         return recs[int(trial)]
     except (IndexError, ValueError, TypeError):
         raise InputError(f"{Path(path).name}: trial index {trial!r} out of range 0..{len(recs) - 1}") from None

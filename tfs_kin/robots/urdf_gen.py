@@ -18,13 +18,13 @@ dependency (xacro would need ROS tooling).
 from __future__ import annotations
 
 import math
-import os
 import sys
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..atomic import atomic_write
 from ..errors import ModelError
 from ..params import GEOMETRY, LIMITS, MASSES, PA10_PARAMS, SHAPES, WHEEL
 
@@ -447,9 +447,7 @@ def write_urdf(name: str, out_dir: Path | str) -> Path:
     path = out / f"{name}.urdf"
     text = urdf_text(name)
     if not path.is_file() or path.read_text(encoding="utf-8") != text:
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(path)
+        atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     return path
 
 

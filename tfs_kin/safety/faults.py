@@ -28,6 +28,8 @@ FAULTS = ("estop", "remote-estop", "bumper", "sonar", "watchdog", "misalign", "b
 
 #: encoder drift injected by the ``misalign`` fault (m); larger than the supervisor's tolerance
 MISALIGN_OFFSET_M = 0.010
+#: latest accepted injection time (s): a day; a study also refuses times after the end of its motion
+MAX_FAULT_TIME_S = 86400.0
 
 
 @dataclass(frozen=True, order=True)
@@ -40,8 +42,10 @@ class Injection:
     def __post_init__(self):
         if self.fault not in FAULTS:
             raise InputError(f"unknown fault {self.fault!r}; expected one of {', '.join(FAULTS)}")
-        if not (isinstance(self.t_s, (int, float)) and math.isfinite(self.t_s) and self.t_s >= 0.0):
-            raise InputError(f"fault time must be a finite number of seconds >= 0, got {self.t_s!r}")
+        if isinstance(self.t_s, bool) or not (
+            isinstance(self.t_s, int | float) and math.isfinite(self.t_s) and 0.0 <= self.t_s <= MAX_FAULT_TIME_S
+        ):
+            raise InputError(f"fault time must be a number of seconds in 0..{MAX_FAULT_TIME_S:g}, got {self.t_s!r}")
 
 
 def parse_inject(text: str) -> Injection:
@@ -74,6 +78,8 @@ class FaultInjector:
 
     def active(self, t_s: float) -> tuple[str, ...]:
         """Names of the faults injected at or before ``t_s``."""
+        if not math.isfinite(t_s):
+            raise InputError(f"FaultInjector.active: time must be finite, got {t_s!r}")
         return tuple(i.fault for i in self.injections if t_s >= i.t_s)
 
     def injected_at(self, fault: str) -> float | None:

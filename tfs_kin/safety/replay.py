@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
 from ..params import GEOMETRY
 from ..validation import finite_array, increasing_time
 from .faults import FaultInjector
@@ -40,8 +41,11 @@ def supervise(t_s, injections=(), *, rx=None, lx=None, rz=None, lz=None, config:
     """Replay a :class:`Supervisor` (armed in ``mode`` with x-ray enabled) over sample times ``t_s`` (s).
 
     ``rx``, ``lx`` (m, 0 = mid-travel) and ``rz``, ``lz`` (m, beam height) are the encoder readings per sample;
-    a channel the study does not simulate reads its home value. ``injections``: ``"fault@t"`` strings or
-    :class:`~tfs_kin.safety.faults.Injection` objects.
+    a channel the study does not simulate reads its home value. The perimeter detectors are evaluated on the
+    beam geometry of those readings (:meth:`SafetyInputs.from_encoders`); the other switches read "nothing
+    pressed" unless a fault is injected. ``injections``: ``"fault@t"`` strings or
+    :class:`~tfs_kin.safety.faults.Injection` objects, times from ``t_s[0]``; one after the end of the run is
+    an :class:`InputError` (it could never act).
     """
     t = increasing_time(t_s, "t_s")
     n = t.size
@@ -51,14 +55,18 @@ def supervise(t_s, injections=(), *, rx=None, lx=None, rz=None, lz=None, config:
 
     rx_, lx_ = enc(rx, 0.0), enc(lx, 0.0)
     rz_, lz_ = enc(rz, GEOMETRY.vertical_home_m), enc(lz, GEOMETRY.vertical_home_m)
-    sup = Supervisor(config=config or SupervisorConfig(), injector=FaultInjector(injections))
+    injector = FaultInjector(injections)
+    late = [i for i in injector.injections if i.t_s > t[-1] - t[0]]
+    if late:
+        raise InputError(f"fault {late[0].fault}@{late[0].t_s:g} is injected after the end of the run "
+                         f"({t[-1] - t[0]:g} s)")  # fmt: skip
+    sup = Supervisor(config=config or SupervisorConfig(), injector=injector)
     sup.arm(mode, xray=True)
     drives = np.zeros(n, dtype=bool)
     xray = np.zeros(n, dtype=bool)
     trip = None
     for k in range(n):
-        out = sup.step(float(t[k]), SafetyInputs(rx_m=float(rx_[k]), lx_m=float(lx_[k]), rz_m=float(rz_[k]),
-                                                 lz_m=float(lz_[k])))  # fmt: skip
+        out = sup.step(float(t[k]), SafetyInputs.from_encoders(rx_[k], lx_[k], rz_[k], lz_[k]))
         drives[k], xray[k] = out.drives_enabled, out.xray_on
         if trip is None and not out.drives_enabled:
             trip = k
@@ -76,9 +84,17 @@ def brake_trajectory(t_s, y_m, v_mps, k: int, decel_mps2) -> tuple[np.ndarray, n
     v = np.array(finite_array(v_mps, "v_mps"), dtype=float, copy=True)
     if y.ndim == 1:
         y, v = y[:, None], v[:, None]
-    a = np.broadcast_to(np.asarray(decel_mps2, dtype=float), (y.shape[1],))
-    if not (0 <= k < t.size):
-        return y, v
+    if y.ndim != 2 or y.shape != v.shape or y.shape[0] != t.size:
+        raise InputError(f"brake_trajectory: y_m {y.shape} and v_mps {v.shape} must both be (N, n) with N = "
+                         f"{t.size} samples")  # fmt: skip
+    try:
+        a = np.broadcast_to(finite_array(decel_mps2, "decel_mps2"), (y.shape[1],))
+    except ValueError:
+        raise InputError(f"decel_mps2: one value or one per column ({y.shape[1]}) expected") from None
+    if np.any(a <= 0.0):
+        raise InputError(f"decel_mps2: every deceleration must be > 0 m/s^2, got {a.tolist()}")
+    if isinstance(k, bool) or not isinstance(k, int | np.integer) or not (0 <= k < t.size):
+        raise InputError(f"brake_trajectory: k must be a sample index in 0..{t.size - 1}, got {k!r}")
     tau = t[k:] - t[k]
     v0, y0 = v[k], y[k]
     t_stop = np.abs(v0) / a

@@ -25,9 +25,12 @@ import math
 from dataclasses import dataclass, field
 from enum import Enum
 
+import numpy as np
+
 from ..errors import InputError, SafetyError
 from ..params import GEOMETRY, LIMITS
 from ..validation import finite_scalar
+from .beam import leak_offset_m, perimeter_hits
 from .faults import MISALIGN_OFFSET_M, FaultInjector
 
 
@@ -39,9 +42,19 @@ class Mode(str, Enum):
     ESTOP = "estop"
 
 
+_SWITCHES = ("bumper", "sonar_obstacle", "estop", "remote_estop", "heartbeat", "deadman")
+_ENCODERS = ("rx_m", "lx_m", "rz_m", "lz_m")
+
+
 @dataclass
 class SafetyInputs:
-    """What the safety loop reads on one tick. Encoder positions in m (joint values of rx, lx, rz, lz)."""
+    """What the safety loop reads on one tick. Encoder positions in m (joint values of rx, lx, rz, lz).
+
+    Every field is checked on construction, because a safety loop must not guess: the switches must be real
+    booleans (a string such as ``"False"`` is truthy and would hold the deadman), the encoder readings real
+    numbers (NaN is allowed: it is a reading, and the supervisor trips ``encoder-invalid`` on it) and
+    ``perimeter_hits`` exactly four booleans. Anything else is an :class:`InputError`.
+    """
 
     rx_m: float = 0.0
     lx_m: float = 0.0
@@ -54,6 +67,31 @@ class SafetyInputs:
     heartbeat: bool = True
     perimeter_hits: tuple[bool, bool, bool, bool] = (False, False, False, False)
     deadman: bool = True
+
+    def __post_init__(self):
+        for name in _SWITCHES:
+            v = getattr(self, name)
+            if not isinstance(v, bool | np.bool_):
+                raise InputError(f"SafetyInputs.{name}: expected a bool, got {v!r}")
+        for name in _ENCODERS:
+            v = getattr(self, name)
+            if isinstance(v, bool | np.bool_) or not isinstance(v, int | float | np.integer | np.floating):
+                raise InputError(f"SafetyInputs.{name}: expected a real number of metres, got {v!r}")
+        hits = self.perimeter_hits
+        four_bools = isinstance(hits, tuple | list) and len(hits) == 4
+        if not (four_bools and all(isinstance(h, bool | np.bool_) for h in hits)):
+            raise InputError(f"SafetyInputs.perimeter_hits: expected four bools, got {hits!r}")
+
+    @classmethod
+    def from_encoders(cls, rx_m: float, lx_m: float, rz_m: float, lz_m: float, **switches) -> SafetyInputs:
+        """Inputs of a simulated machine: the four perimeter detectors are evaluated on the beam geometry
+        (:func:`tfs_kin.safety.beam.perimeter_hits` of the source-to-detector offset (rx - lx, rz - lz)), the
+        other switches as given (default: nothing pressed, heartbeat and deadman held)."""
+        vals = (float(rx_m), float(lx_m), float(rz_m), float(lz_m))
+        hits = (False,) * 4
+        if all(math.isfinite(v) for v in vals):
+            hits = perimeter_hits(vals[0] - vals[1], vals[2] - vals[3])
+        return cls(*vals, perimeter_hits=hits, **switches)
 
 
 @dataclass(frozen=True)
@@ -103,13 +141,30 @@ class SupervisorConfig:
     beam_leak_stops_drives: bool = True
 
     def __post_init__(self):
-        finite_scalar(self.misalign_tol_m, "misalign_tol_m", positive=True)
-        finite_scalar(self.horizontal_soft_limit_m, "horizontal_soft_limit_m", positive=True)
-        if not (isinstance(self.watchdog_missed_ticks, int) and self.watchdog_missed_ticks >= 1):
+        # a threshold beyond what the machine can physically show would silently disable its interlock
+        tol = finite_scalar(self.misalign_tol_m, "misalign_tol_m", positive=True)
+        if tol >= leak_offset_m():
+            raise InputError(f"misalign_tol_m: {tol} m would let the beam reach a perimeter detector first "
+                             f"(leak at {leak_offset_m():.3f} m); it must be smaller")  # fmt: skip
+        h = finite_scalar(self.horizontal_soft_limit_m, "horizontal_soft_limit_m", positive=True)
+        if h > 0.5 * GEOMETRY.horizontal_travel_m:
+            raise InputError(f"horizontal_soft_limit_m: {h} m is beyond the hard travel "
+                             f"(+-{0.5 * GEOMETRY.horizontal_travel_m:g} m)")  # fmt: skip
+        if isinstance(self.watchdog_missed_ticks, bool) or not (
+            isinstance(self.watchdog_missed_ticks, int) and self.watchdog_missed_ticks >= 1
+        ):
             raise InputError(f"watchdog_missed_ticks: must be an int >= 1, got {self.watchdog_missed_ticks!r}")
-        lo, hi = (finite_scalar(v, "vertical_soft_limits_m") for v in self.vertical_soft_limits_m)
+        limits = self.vertical_soft_limits_m
+        if not (isinstance(limits, tuple | list) and len(limits) == 2):
+            raise InputError(f"vertical_soft_limits_m: expected (min, max) in m, got {limits!r}")
+        lo, hi = (finite_scalar(v, "vertical_soft_limits_m") for v in limits)
         if not lo < hi:
             raise InputError(f"vertical_soft_limits_m: need min < max, got {self.vertical_soft_limits_m}")
+        if lo < GEOMETRY.vertical_min_m or hi > GEOMETRY.vertical_max_m:
+            raise InputError(f"vertical_soft_limits_m: {limits} lies outside the hard travel "
+                             f"({GEOMETRY.vertical_min_m:g}..{GEOMETRY.vertical_max_m:g} m)")  # fmt: skip
+        if not isinstance(self.beam_leak_stops_drives, bool):
+            raise InputError(f"beam_leak_stops_drives: expected a bool, got {self.beam_leak_stops_drives!r}")
 
 
 _ESTOP_FAULTS = ("estop", "remote-estop")
@@ -130,11 +185,23 @@ class Supervisor:
     events: list = field(default_factory=list)
     _latched: set = field(default_factory=set)
     _missed: int = 0
+    _last_t: float = -math.inf
+
+    def __post_init__(self):
+        if not isinstance(self.config, SupervisorConfig):
+            raise InputError(f"config: expected a SupervisorConfig, got {type(self.config).__name__}")
+        if not isinstance(self.injector, FaultInjector):
+            raise InputError(f"injector: expected a FaultInjector, got {type(self.injector).__name__}")
 
     # ---- operator commands --------------------------------------------------------------------------------
     def arm(self, mode: Mode | str = Mode.AUTO, xray: bool = True) -> None:
         """Operator starts ``AUTO`` or ``MANUAL`` from ``IDLE`` (and enables x-ray when ``xray``)."""
-        mode = Mode(mode)
+        try:
+            mode = Mode(mode)
+        except ValueError:
+            raise InputError(f"arm: unknown mode {mode!r}; expected 'auto' or 'manual'") from None
+        if not isinstance(xray, bool):
+            raise InputError(f"arm: xray must be a bool, got {xray!r}")
         if mode not in (Mode.AUTO, Mode.MANUAL):
             raise SafetyError(f"can only arm AUTO or MANUAL, not {mode.value}")
         if self.mode not in (Mode.IDLE, Mode.AUTO, Mode.MANUAL):
@@ -142,15 +209,20 @@ class Supervisor:
         self.mode = mode
         self.xray_enabled = bool(xray)
 
-    def operator_reset(self, inputs: SafetyInputs | None = None, t_s: float = math.inf) -> bool:
-        """Clear latched trips if every loop is intact in ``inputs`` (the current readings); returns success.
+    def operator_reset(self, inputs: SafetyInputs | None = None, t_s: float | None = None) -> bool:
+        """Clear latched trips if every loop is intact in ``inputs`` (the readings at time ``t_s``, default the
+        last tick's time); returns success. The readings are required: a reset never clears a trip blindly.
 
         After a successful reset the mode is ``IDLE``: motion needs a new :meth:`arm`.
         """
-        if inputs is not None:
-            inp = self._apply_injections(inputs, t_s)
-            if self._check(inp) or not inp.heartbeat:
-                return False
+        if not isinstance(inputs, SafetyInputs):
+            raise InputError(f"operator_reset: expected the current SafetyInputs, got {type(inputs).__name__}")
+        t = self._last_t if t_s is None else finite_scalar(t_s, "t_s")
+        if t_s is not None and t < self._last_t:
+            raise InputError(f"operator_reset: t_s = {t} s is before the last tick ({self._last_t} s)")
+        inp = self._apply_injections(inputs, t if math.isfinite(t) else 0.0)
+        if self._check(inp) or not inp.heartbeat:
+            return False
         self._latched.clear()
         self._missed = 0
         self.mode = Mode.IDLE
@@ -207,6 +279,9 @@ class Supervisor:
     def step(self, t_s: float, inputs: SafetyInputs) -> SafetyOutputs:
         """Evaluate every interlock for the tick at time ``t_s`` and decide drives, brakes and x-ray."""
         t_s = finite_scalar(t_s, "t_s")
+        if t_s < self._last_t:
+            raise InputError(f"t_s: the safety loop's clock went backwards ({t_s} s after {self._last_t} s)")
+        self._last_t = t_s
         if not isinstance(inputs, SafetyInputs):
             raise InputError(f"inputs: expected a SafetyInputs, got {type(inputs).__name__}")
         inp = self._apply_injections(inputs, t_s)

@@ -28,7 +28,7 @@ from ..control import Alignment, ClosedLoop
 from ..dynamics.calibration import WALK_DURATION_S, WALK_INPUT_HZ, described_walk
 from ..dynamics.channels import PARAM_SETS, channel_parameters
 from ..dynamics.multibody import physical_params
-from ..errors import InputError
+from ..errors import InputError, ModelError
 from ..metrics import error_stats_mm, travel_used_mm
 from ..params import GEOMETRY, RATES, SEED
 from ..report import StudyResult
@@ -303,21 +303,25 @@ def supervised(res, injections):
     from ..safety.replay import BRAKE_DECEL_MPS2, brake_trajectory, supervise
 
     ch = list(res.channels)
-    enc = {c: res.y[:, ch.index(c)] for c in ("rx", "lx", "rz", "lz") if c in ch}
-    if "rx" in enc and "lx" not in enc:
-        enc["lx"] = enc["rx"]  # one horizontal axis simulated: the other side follows it exactly
-    if "lx" in enc and "rx" not in enc:
-        enc["rx"] = enc["lx"]
-    if "rz" in enc and "lz" not in enc:
-        enc["lz"] = enc["rz"]
-    if "lz" in enc and "rz" not in enc:
-        enc["rz"] = enc["lz"]
-    run = supervise(res.t, injections, **enc)
+
+    def encoders(y):
+        enc = {c: y[:, ch.index(c)] for c in ("rx", "lx", "rz", "lz") if c in ch}
+        for a, b in (("rx", "lx"), ("lx", "rx"), ("rz", "lz"), ("lz", "rz")):
+            if a in enc and b not in enc:
+                enc[b] = enc[a]  # one side of a pair simulated: the other side follows it exactly
+        return enc
+
+    run = supervise(res.t, injections, **encoders(res.y))
     if run.trip_index is None:
         return res, run.events
     k = run.trip_index
     decel = [BRAKE_DECEL_MPS2["platform" if c == "platform" else "axis"] for c in ch]
     y, v = brake_trajectory(res.t, res.y, res.v, k, decel)
+    # the events after the trip are those the supervisor sees on the BRAKED motion (up to the trip tick the two
+    # motions are the same, so the first trip is unchanged)
+    run = supervise(res.t, injections, **encoders(y))
+    if run.trip_index != k:  # pragma: no cover - the motions agree up to k by construction
+        raise ModelError(f"supervised replay: braked run tripped at sample {run.trip_index}, not {k}")
     u = res.u.copy()
     u[k:] = 0.0
     m = res.m.copy()

@@ -215,10 +215,12 @@ def run_pitch(
     """
     t0 = time.perf_counter()
     log = progress or (lambda msg: None)
-    if rails not in (0, 1, 2):
-        from ..errors import InputError
+    from ..errors import InputError
 
+    if isinstance(rails, bool) or rails not in (0, 1, 2):
         raise InputError(f"rails: expected 0, 1 or 2, got {rails!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise InputError(f"seed: expected a non-negative integer, got {seed!r}")
     pitches = load_pitches(data, trial)
     search = dict(search or {})
     runs = {}

@@ -207,6 +207,11 @@ def from_man_model(rate_hz: float = 360.0) -> PitchTargets:
 def load_pitches(path=None, trial="0") -> list[PitchTargets]:
     """Targets from a Driveline CSV (``trial``: index, name or ``"all"``) or, with ``path=None``, the man model."""
     if path is None:
+        if str(trial) not in ("0", "all", "man-model"):
+            from ..errors import InputError
+
+            raise InputError(f"trial {trial!r}: the man model has one pitch (trial 0); --trial picks a pitch of a "
+                             "Driveline file given with --data")  # fmt: skip
         return [from_man_model()]
     from .. import motion
 

@@ -17,7 +17,6 @@ linearly), because MeshCat animation tracks are indexed by frame number.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
+from ..atomic import atomic_write
 from ..errors import InputError
 from ..validation import finite_array, finite_scalar, increasing_time
 from .scene import add_points, add_robot, add_segments, set_camera, static_visualizer
@@ -68,18 +68,7 @@ def polyline(name: str, points, color=(0.9, 0.9, 0.2), radius: float = 0.008, cl
 
 
 def _write(path, html: str) -> Path:
-    out = Path(path)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    try:  # an unwritable path (a file as folder, a folder as file, no permission) is a typed error
-        if out.parent and not out.parent.exists():
-            out.parent.mkdir(parents=True, exist_ok=True)
-        tmp.write_text(html, encoding="utf-8")
-        tmp.replace(out)
-    except OSError as exc:
-        if tmp.parent.is_dir():
-            tmp.unlink(missing_ok=True)
-        raise InputError(f"cannot write {out}: {exc.strerror or exc}") from None
-    return out
+    return atomic_write(path, lambda tmp: tmp.write_text(html, encoding="utf-8"))
 
 
 def _placement_matrix(placement) -> np.ndarray | None:

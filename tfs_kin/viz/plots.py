@@ -6,12 +6,12 @@ Only a thin layer: a grid of time-series panels sharing the time axis, which is 
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from ..atomic import atomic_write
 from ..errors import InputError
 from ..validation import finite_array, increasing_time
 
@@ -71,11 +71,7 @@ def plot_timeseries_grid(
         if title:
             fig.suptitle(title, fontsize=10)
         fig.tight_layout()
-        out = Path(path)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp.png")
-        fig.savefig(tmp, dpi=dpi)
-        tmp.replace(out)
+        out = atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi), suffix=".tmp.png")
     finally:
         plt.close(fig)
     return out
