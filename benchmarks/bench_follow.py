@@ -2,8 +2,11 @@
 
 Run: ``.venv/bin/python benchmarks/bench_follow.py [--repeat N]``. Prints medians over N runs of
 
+* the closed loop of the default controller (``preview``) on the whole synthetic gait (8 s at 1 kHz), as
+  ``loop_realtime_factor`` (simulated s / wall s of the loop; the issue's goal is >= 20) and the wall time per
+  tick, with the ratio to the peer below (python-control's per-sample cost on the linear platform model);
 * the whole closed loop (``run_follow`` without the bound) on 4 s of the synthetic curvilinear walk, per
-  controller, as the realtime factor (simulated s / wall s; the issue's goal is >= 20);
+  controller, as the loop realtime factor and the whole run's realtime factor (incl. the preview LP);
 * the plant alone (``PlanarPlant.step_unchecked``, 1 kHz) and the peer it is measured against: the same
   straight-line channels as a linear state-space model stepped with ``python-control``'s
   ``input_output_response`` (the SPEC section 12 reference for linear simulations) -- ratio = plant / peer;
@@ -43,17 +46,32 @@ def main() -> None:
     from tfs_kin.studies.follow_control import StationGeometry
     from tfs_kin.studies.follow_motion import subject_motion
 
+    gait = tk.motion.synthetic("gait")
+    run_follow(FollowConfig(duration_s=0.5, bound=False), recording=gait)  # compile / load the numba cache
+    loops = []
+    for _ in range(args.repeat):
+        r = run_follow(FollowConfig(activity="gait", bound=False), recording=gait)
+        loops.append((r.result.inputs["loop_wall_s"], r.result.metrics["loop_realtime_factor"]))
+    gait_wall, gait_rtf = statistics.median(w for w, _ in loops), statistics.median(f for _, f in loops)
+    gait_ticks = r.series["t"].size
+    print(f"default controller (preview) on the synthetic gait, {gait_ticks} ticks, median of {args.repeat}: loop wall "
+          f"{gait_wall:6.3f} s, {gait_wall * 1e6 / gait_ticks:6.1f} us/tick, loop_realtime_factor {gait_rtf:6.1f} "
+          f"(goal >= 20)")
+
     rec = tk.motion.synthetic("curvilinear-walk")
     print(f"follow loop, {args.seconds:g} s of synthetic curvilinear walk at 1 kHz, median of {args.repeat}:")
-    for ctrl, steering in (("preview", "icr"), ("wholebody", "limiter"), ("station", "limiter"), ("station", "icr"),
-                           ("pd", "icr")):
+    for ctrl, steering in (("preview", "icr"), ("wholebody", "limiter"), ("wholebody", "icr"), ("station", "limiter"),
+                           ("station", "icr"), ("pd", "icr")):
         cfg = FollowConfig(controller=ctrl, steering=steering, duration_s=args.seconds, bound=False)
-        walls = []
+        walls, rtfs = [], []
         for _ in range(args.repeat):
             r = run_follow(cfg, recording=rec)
             walls.append(r.result.wall_s)
+            rtfs.append(r.result.metrics["loop_realtime_factor"])
         w = statistics.median(walls)
-        print(f"  {ctrl:<9} {steering:<7}  wall {w:6.2f} s   realtime factor {args.seconds / w:6.2f}")
+        rtf = statistics.median(rtfs)
+        print(f"  {ctrl:<9} {steering:<7}  loop_realtime_factor {rtf:6.1f}   whole run wall {w:6.2f} s"
+              f"  (realtime factor {args.seconds / w:6.2f})")
 
     robot = tk.load_tfs("2miwd")
     plant = PlanarPlant(robot, params="walk-calibrated")
@@ -77,6 +95,7 @@ def main() -> None:
     tpeer = _median(run_peer, args.repeat)
     print(f"plant, {n} ticks: {tp * 1e6 / n:7.1f} us/tick; python-control input_output_response (linear, "
           f"same channels): {tpeer * 1e6 / n:7.1f} us/sample; ratio plant/peer {tp / tpeer:5.2f}")
+    print(f"whole follow loop per tick / python-control per sample: {gait_wall / gait_ticks / (tpeer / n):5.2f}")
 
     mot = subject_motion(rec, duration_s=args.seconds)
     geo = StationGeometry(robot)

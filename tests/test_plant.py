@@ -133,3 +133,34 @@ def test_axes_stop_at_travel_and_bad_input(tfs2):
         plant.step(np.zeros(2), np.array([np.nan, 0, 0, 0]), np.zeros(2))
     q = plant.full_q()
     assert q.shape == (tfs2.model.nq,) and np.all(np.isfinite(q))
+
+
+@pytest.mark.parametrize("variant", ["2miwd", "4miwd"])
+def test_compiled_dynamics_equal_pinocchio(variant):
+    """Eqs 1-2 of tfs_kin.plant.kernels (hand-written planar rigid-body dynamics) equal Pinocchio's crba and
+    nonLinearEffects on random axis positions and velocities; the SE(2) step equals pin.integrate."""
+    import pinocchio as pin
+
+    from tfs_kin.plant import kernels as K
+
+    tfs = tk.load_tfs(variant)
+    plant = PlanarPlant(tfs, params="identified")
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        q = tfs.neutral()
+        yaw = rng.uniform(-3, 3)
+        q[:4] = rng.uniform(-5, 5), rng.uniform(-5, 5), math.cos(yaw), math.sin(yaw)
+        qa = np.concatenate([rng.uniform(-0.4, 0.4, 2), rng.uniform(0.05, 1.35, 2)])
+        q[plant.iq_axes] = qa
+        nu = rng.normal(0.0, 1.0, 7)
+        M_pin = pin.crba(plant.model, plant.data, q)[np.ix_(plant.iv, plant.iv)] + np.diag(plant.armature)
+        assert np.allclose(plant.mass_matrix(qa), M_pin, rtol=0, atol=1e-9 * np.abs(M_pin).max())
+        v = np.zeros(plant.model.nv)
+        v[plant.iv] = nu
+        h_pin = pin.nonLinearEffects(plant.model, plant.data, q, v)[plant.iv]
+        assert np.allclose(plant.bias_forces(nu, qa), h_pin, rtol=0, atol=1e-9 * max(1.0, np.abs(h_pin).max()))
+        dt = rng.uniform(1e-4, 0.5)
+        q_pin = pin.integrate(plant.model, q, v * dt)
+        q_mine = K.integrate_planar(q, nu, dt, plant.iq_axes.astype(np.int64))
+        assert np.allclose(q_mine[:4], q_pin[:4], rtol=0, atol=1e-12)
+        assert np.allclose(q_mine[plant.iq_axes], q_pin[plant.iq_axes], rtol=0, atol=1e-12)

@@ -22,7 +22,8 @@ Sensor effects handled here:
 * angles: coordinates listed in ``angle_dims`` have their innovation wrapped to (-pi, pi].
 
 The closed form Q and F are written out for orders 1 and 2 (instead of calling ``scipy.linalg.expm`` at every
-sample) because they are exact polynomials in h and this runs inside the 1 kHz loop.
+sample) because they are exact polynomials in h and this runs inside the 1 kHz loop; the fusion step itself is
+compiled with numba (:func:`_kf_fuse`, plain Python without numba).
 """
 
 from __future__ import annotations
@@ -32,9 +33,11 @@ import math
 import numpy as np
 
 from ..errors import InputError
+from ..plant.kernels import jit
 from ..validation import finite_scalar
 
 
+@jit
 def transition(h: float, order: int) -> np.ndarray:
     """State transition F(h) = expm(A h) of the chain p' = v (, v' = a), shape (order+1, order+1)."""
     if order == 1:
@@ -42,6 +45,7 @@ def transition(h: float, order: int) -> np.ndarray:
     return np.array([[1.0, h, 0.5 * h * h], [0.0, 1.0, h], [0.0, 0.0, 1.0]])
 
 
+@jit
 def process_noise(h: float, order: int, q: float) -> np.ndarray:
     """Discrete process noise Q(h) for white noise of spectral density ``q`` on the highest derivative."""
     if order == 1:
@@ -102,6 +106,8 @@ class KinematicFilter:
         self.angle_dims = np.array(sorted(set(int(i) for i in angle_dims)), dtype=int)
         self.gate_floor = finite_scalar(gate_floor, "gate_floor", nonnegative=True)
         self.coast_s = None if coast_s is None else finite_scalar(coast_s, "coast_s", positive=True)
+        self._angle_mask = np.zeros(self.dim, dtype=bool)
+        self._angle_mask[self.angle_dims] = True
         self.reset()
 
     # ------------------------------------------------------------------------------------------------
@@ -131,12 +137,6 @@ class KinematicFilter:
         self.t_last = t
         self.rejected_in_row = 0
 
-    def _wrap(self, nu: np.ndarray) -> np.ndarray:
-        if self.angle_dims.size:
-            nu = nu.copy()
-            nu[self.angle_dims] = (nu[self.angle_dims] + math.pi) % (2.0 * math.pi) - math.pi
-        return nu
-
     def _reject(self, t_capture: float, z: np.ndarray) -> bool:
         """Count a rejected sample; after ``reinit_after`` in a row, restart on it (returns True if it did)."""
         self.rejected += 1
@@ -153,7 +153,7 @@ class KinematicFilter:
         Samples must arrive in capture-time order; an out-of-order, non-finite or gated sample is rejected
         (counted, never an exception: a sensor glitch must not stop the control loop).
         """
-        z = np.asarray(z, dtype=float).reshape(-1)
+        z = np.ascontiguousarray(z, dtype=float).reshape(-1)
         if z.shape[0] != self.dim:
             raise InputError(f"z: expected {self.dim} values, got {z.shape[0]}")
         t_capture = float(t_capture)
@@ -170,17 +170,9 @@ class KinematicFilter:
             # future (clock jump). Consecutive ones count like gated samples, so the filter restarts on the
             # newest genuine data after ``reinit_after`` of them instead of rejecting everything forever.
             return self._reject(t_capture, z)
-        F = transition(h, self.order)
-        x_pred = self.x @ F.T
-        P_pred = F @ self.P @ F.T + process_noise(h, self.order, self.q)
-        s = P_pred[0, 0] + self.r**2  # innovation variance, the same for every coordinate
-        nu = self._wrap(z - x_pred[:, 0])
-        if np.any(np.abs(nu) > max(self.gate_sigma * math.sqrt(s), self.gate_floor)):
+        if not _kf_fuse(self.x, self.P, h, self.q, self.r * self.r, z, self.gate_sigma, self.gate_floor,
+                        self._angle_mask):
             return self._reject(t_capture, z)
-        k = P_pred[:, 0] / s  # Kalman gain (n,)
-        self.x = x_pred + np.outer(nu, k)
-        self.P = P_pred - np.outer(k, P_pred[0, :])
-        self.P = 0.5 * (self.P + self.P.T)
         self.t = t_capture
         self.t_last = t_capture
         self.rejected_in_row = 0
@@ -257,3 +249,61 @@ def filter_series(t_capture, z, t_query, *, latency_s: float = 0.0, **kw):
             p[i], v[i] = kf.predict(t)
             flag[i] = kf.predicting(t)
     return p, v, flag
+
+
+@jit
+def _kf_fuse(x, P, h, q, r2, z, gate_sigma, gate_floor, angle_mask) -> bool:
+    """One predict + update of the shared-covariance filter (module doc), in place on ``x`` (dim, n) and ``P``
+    (n, n) when the sample passes the gate; returns whether it did. Compiled (runs ~160 times per simulated
+    second in the follow loop; through NumPy the same ~20 small array operations cost ~40 us)."""
+    n = P.shape[0]
+    order = n - 1
+    F = transition(h, order)
+    Q = process_noise(h, order, q)
+    dim = x.shape[0]
+    x_pred = np.zeros((dim, n))
+    for d in range(dim):
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += x[d, j] * F[i, j]
+            x_pred[d, i] = acc
+    FP = np.zeros((n, n))
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += F[i, k] * P[k, j]
+            FP[i, j] = acc
+    P_pred = np.zeros((n, n))
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += FP[i, k] * F[j, k]
+            P_pred[i, j] = acc + Q[i, j]
+    s = P_pred[0, 0] + r2  # innovation variance, the same for every coordinate
+    gate = max(gate_sigma * math.sqrt(s), gate_floor)
+    nu = np.empty(dim)
+    for d in range(dim):
+        e = z[d] - x_pred[d, 0]
+        if angle_mask[d]:
+            e = (e + math.pi) % (2.0 * math.pi) - math.pi
+        nu[d] = e
+        if abs(e) > gate:
+            return False
+    k = np.empty(n)
+    for i in range(n):
+        k[i] = P_pred[i, 0] / s  # Kalman gain
+    for d in range(dim):
+        for i in range(n):
+            x[d, i] = x_pred[d, i] + nu[d] * k[i]
+    for i in range(n):
+        for j in range(n):
+            P[i, j] = P_pred[i, j] - k[i] * P_pred[0, j]
+    for i in range(n):
+        for j in range(i + 1, n):
+            a = 0.5 * (P[i, j] + P[j, i])
+            P[i, j] = a
+            P[j, i] = a
+    return True

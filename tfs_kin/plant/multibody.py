@@ -41,6 +41,7 @@ import pinocchio as pin
 from ..errors import InputError, ModelError
 from ..params import LIMITS, WHEEL
 from ..validation import finite_scalar
+from . import kernels as K
 from .channels import Channel, plant_channels
 
 AXES = ("rx", "lx", "rz", "lz")
@@ -90,14 +91,9 @@ class PlanarPlant:
         self.iq_steer = [robot.q_index(f"miwd_{k}_steer") for k in range(self.n)]
         self.iq_drive = [robot.q_index(f"miwd_{k}_drive") for k in range(self.n)]
         self._xy = [(float(a), float(b)) for a, b in self.wheels]
-        self._wx = self.wheels[:, 0].copy()
-        self._wy = self.wheels[:, 1].copy()
-        self._tau = np.zeros(7)
-        self._vfull = np.zeros(self.model.nv)
         #: ticks between mass-matrix refreshes (it depends on the axis positions only, slowly)
         self.mass_every = 10
         self.max_steer_rate = float(LIMITS.steer_rate_rps if max_steer_rate is None else max_steer_rate)
-        self._steer_step = self.max_steer_rate * self.dt
         p = self.channels["platform"]
         self.c_wheel = p.force_per_volt_n / self.n
         self.b_wheel = p.damping_n_s_per_m / self.n
@@ -107,93 +103,124 @@ class PlanarPlant:
         self.b_axes = np.array([c.damping_n_s_per_m for c in ax])
         self.sat_lo = np.array([c.saturation_v[0] for c in ax])
         self.sat_hi = np.array([c.saturation_v[1] for c in ax])
-        # reflected motor/gear inertia: the identified moving mass beyond the rigid links (never negative)
-        self.armature = np.zeros(7)
         self.lower = self.model.lowerPositionLimit[self.iq_axes].copy()
         self.upper = self.model.upperPositionLimit[self.iq_axes].copy()
-        self.reset(q0)
+        self.bodies = _rigid_bodies(self.model, robot.neutral(), self.iq_axes)
+        # reflected motor/gear inertia: the identified moving mass beyond the rigid links (never negative)
+        self.armature = np.zeros(7)
+        self.q = robot.neutral() if q0 is None else robot.check_q(q0).copy()
         M = self._mass()
         for k, c in enumerate(ax):
             self.armature[3 + k] = max(0.0, c.mass_kg - M[3 + k, 3 + k])
-        self._M = None
+        self.reset(q0)
+
+    def _params(self) -> None:
+        """Parameter arrays of the compiled step (:mod:`.kernels`)."""
+        pf = np.zeros(K.N_PF)
+        pf[K.PF_DT], pf[K.PF_CW], pf[K.PF_BW] = self.dt, self.c_wheel, self.b_wheel
+        pf[K.PF_SD_LO], pf[K.PF_SD_HI] = self.sat_drive
+        pf[K.PF_STEER_STEP] = self.max_steer_rate * self.dt
+        pf[K.PF_MASS_EVERY], pf[K.PF_BRAKE], pf[K.PF_PAR_TOL] = self.mass_every, BRAKE_FACTOR, PARALLEL_TOL
+        self._pf = pf
+        self._pa = np.array([self.c_axes, self.b_axes, self.sat_lo, self.sat_hi, self.lower, self.upper])
+        self._iq = self.iq_axes.astype(np.int64)
 
     # -------------------------------------------------------------------------------------------------
     def reset(self, q0=None, steer=None, nu=None) -> None:
         """Put the plant at ``q0`` (default neutral) with steer angles ``steer`` (default 0), at rest or moving
         with ``nu`` (7,: base twist + axis rates), projected on the twists the steering admits."""
         q = self.robot.neutral() if q0 is None else self.robot.check_q(q0).copy()
-        self.q = q
-        self.nu = np.zeros(7)
-        self.steer = np.zeros(self.n) if steer is None else np.asarray(steer, dtype=float).copy()
-        self.rolled = np.zeros(self.n)
-        self.u_drive = np.zeros(self.n)
-        self.u_axes = np.zeros(4)
-        self.slip = 0.0
-        self.bias = np.zeros(7)
-        self.t = 0.0
-        self._basis_key = None
-        self._red_key = None
-        self._M = None
-        self._mass_age = 0
+        n = self.n
+        self._params()  # mass_every / max_steer_rate may have been changed since construction
+        # every float state array is a view into one buffer, so that a snapshot is a single copy
+        shapes = {"_st": (K.N_ST,), "q": (q.size,), "nu": (7,), "steer": (n,), "rolled": (n,), "_cmd": (n,),
+                  "_Mbuf": (7, 7), "_P": (7, 7), "_G": (7, 7), "_Nbuf": (3, 3), "_A": (n, 3), "_W": (n, 3),
+                  "bias": (7,), "u_drive": (n,), "u_axes": (4,)}
+        self._buf = np.zeros(sum(int(np.prod(sh)) for sh in shapes.values()))
+        off = 0
+        for name, sh in shapes.items():
+            size = int(np.prod(sh))
+            setattr(self, name, self._buf[off : off + size].reshape(sh))
+            off += size
+        self.q[:] = q
+        if steer is not None:
+            self.steer[:] = np.asarray(steer, dtype=float).reshape(n)
+        self._P[:] = np.eye(7)
         self.hit_limit = np.zeros(4, dtype=bool)
-        self.hit_count = 0
-        self._brake_on = False
-        self._cmd = None
-        self._cmd_reached = False
-        self._steer_changed()
+        K.steer_changed(self._st, self._pf, self.steer, self.wheels, self._Nbuf, self._A, self._W)
         if nu is not None:
             self._reduced()
-            self.nu = self._P @ np.asarray(nu, dtype=float)
+            self.nu[:] = self._P @ np.asarray(nu, dtype=float)
+
+    # state views (the compiled step updates the arrays in place)
+    @property
+    def t(self) -> float:
+        return float(self._st[K.ST_T])
+
+    @property
+    def slip(self) -> float:
+        """Lateral speed residual of the last steering change (m/s)."""
+        return float(self._st[K.ST_SLIP])
+
+    @property
+    def hit_count(self) -> int:
+        return int(self._st[K.ST_HITS])
+
+    @property
+    def _N(self) -> np.ndarray:
+        return self._Nbuf[:, : int(self._st[K.ST_K])]
+
+    @property
+    def _M(self):
+        return self._Mbuf if self._st[K.ST_M_VALID] else None
+
+    def state_arrays(self) -> tuple:
+        """The arrays of the compiled step, in the order of :func:`tfs_kin.plant.kernels.plant_step` after the
+        three commands (a loop compiled with it passes them on). They are updated in place."""
+        return (self._st, self._pf, self._pa, self.wheels, self._iq, self.q, self.nu, self.steer, self.rolled,
+                self._cmd, self._Mbuf, self._P, self._G, self._Nbuf, self._A, self._W, self.bias, self.u_drive,
+                self.u_axes, self.hit_limit, *self.bodies, self.armature)
+
+    def snapshot(self) -> tuple:
+        """A copy of the whole state (for :meth:`restore`)."""
+        return self._buf.copy(), self.hit_limit.copy()
+
+    def restore(self, snap) -> None:
+        """Put the state saved by :meth:`snapshot` back (in place)."""
+        self._buf[:] = snap[0]
+        self.hit_limit[:] = snap[1]
 
     def _mass(self) -> np.ndarray:
+        """Mass matrix (7, 7) of ``nu`` from Pinocchio's ``crba`` (no armature)."""
         M = pin.crba(self.model, self.data, self.q)
         return M[np.ix_(self.iv, self.iv)]
 
-    def _basis(self) -> np.ndarray:
-        """Admissible platform twists (3, k) for the current steer angles (module doc), cached on the angles."""
-        key = self.steer.tobytes()
-        if key == self._basis_key:
-            return self._N
-        self._N, self._A = self.null_basis(self.steer)
-        self._basis_key = key
-        return self._N
+    def mass_matrix(self, q_axes=None) -> np.ndarray:
+        """Mass matrix (7, 7) of ``nu`` with the armature, by the compiled eq 1 of :mod:`.kernels`, at the axis
+        values ``q_axes`` (4, m; default the present ones)."""
+        qa = self.q[self.iq_axes] if q_axes is None else np.asarray(q_axes, dtype=float)
+        return K.mass_matrix(qa, *self.bodies, self.armature)
+
+    def bias_forces(self, nu, q_axes=None) -> np.ndarray:
+        """Coriolis/centrifugal generalized forces (7,) of ``nu`` by the compiled eq 2 of :mod:`.kernels`."""
+        qa = self.q[self.iq_axes] if q_axes is None else np.asarray(q_axes, dtype=float)
+        bm, bc, bS, _, qref = self.bodies
+        return K.bias_forces(qa, np.asarray(nu, dtype=float), bm, bc, bS, qref)
 
     def null_basis(self, steer) -> tuple[np.ndarray, np.ndarray]:
         """``(N, A)`` for steer angles ``steer`` (n, rad): the admissible platform twists N (3, k) and the
         lateral no-slip rows A (n, 3), ``A N = 0`` (module doc). Pure: the plant's state is not changed."""
-        steer = np.asarray(steer, dtype=float)
-        if self.n == 2:  # two wheels: the admissible twist is the cross product of the two constraint rows
-            (x0, y0), (x1, y1) = self._xy
-            c0, s0 = math.cos(steer[0]), math.sin(steer[0])
-            c1, s1 = math.cos(steer[1]), math.sin(steer[1])
-            a0, a1 = (-s0, c0, s0 * y0 + c0 * x0), (-s1, c1, s1 * y1 + c1 * x1)
-            nx = a0[1] * a1[2] - a0[2] * a1[1]
-            ny = a0[2] * a1[0] - a0[0] * a1[2]
-            nz = a0[0] * a1[1] - a0[1] * a1[0]
-            nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-            na = math.sqrt(sum(v * v for v in a0) * sum(v * v for v in a1))
-            if nn > PARALLEL_TOL * na:
-                return np.array([[nx / nn], [ny / nn], [nz / nn]]), np.array([a0, a1])
-        c, s = np.cos(steer), np.sin(steer)
-        x, y = self.wheels[:, 0], self.wheels[:, 1]
-        A = np.stack([-s, c, s * y + c * x], axis=1)
-        _, sv, vt = np.linalg.svd(A)
-        rank = int(np.count_nonzero(sv > PARALLEL_TOL * sv[0]))
-        k = 3 - min(rank, 2)
-        return vt[3 - k :].T.copy(), A
+        N = np.zeros((3, 3))
+        A = np.zeros((self.n, 3))
+        k = K.null_basis_into(np.asarray(steer, dtype=float), self.wheels, PARALLEL_TOL, N, A)
+        return N[:, :k].copy(), A
 
     def reprojection_jump(self, steer) -> np.ndarray:
         """Velocity change (7,) that steering to ``steer`` (n, rad) at once would cause: ``P' nu - nu`` with P'
         the mass-metric projector on the twists the new angles admit (the lateral tyre impulse, module doc).
         Lets a controller keep the steering from producing impulses its servos cannot absorb."""
-        N, _ = self.null_basis(steer)
-        M = self._M if self._M is not None else self._mass() + np.diag(self.armature)
-        k = N.shape[1]
-        T = np.zeros((7, k + 4))
-        T[:3, :k] = N
-        T[3:, k:] = np.eye(4)
-        TtM = T.T @ M
-        return T @ np.linalg.solve(TtM @ T, TtM @ self.nu) - self.nu
+        M = self._Mbuf if self._st[K.ST_M_VALID] else self.mass_matrix()
+        return K.reprojection_jump(np.asarray(steer, dtype=float), self._st, self._pf, self.nu, M, self.wheels)
 
     # -------------------------------------------------------------------------------------------------
     def wheel_speeds(self, nu=None) -> np.ndarray:
@@ -229,105 +256,17 @@ class PlanarPlant:
 
     def _reduced(self):
         """Reduced mass-matrix pieces for the current steering, refreshed with the mass matrix."""
-        N = self._basis()
-        if self._red_key is not N or self._mass_age >= self.mass_every or self._M is None:
-            if self._mass_age >= self.mass_every or self._M is None:
-                M = self._mass()
-                M[np.diag_indices(7)] += self.armature
-                self._M = M
-                self._mass_age = 0
-            k = N.shape[1]
-            T = np.zeros((7, k + 4))
-            T[:3, :k] = N
-            T[3:, k:] = np.eye(4)
-            Mri = np.linalg.inv(T.T @ self._M @ T)
-            self._P = T @ Mri @ (T.T @ self._M)  # mass-metric projector on the admissible velocities
-            self._G = dt_G = T @ Mri @ T.T * self.dt  # generalized force -> admissible velocity change per tick
-            self._Gc = dt_G[:, :3]
-            self._Ga = dt_G[:, 3:]
-            self._red_key = N
-        self._mass_age += 1
-
-    def _steer_changed(self) -> None:
-        c, sn = np.cos(self.steer), np.sin(self.steer)
-        W = np.empty((self.n, 3))
-        W[:, 0], W[:, 1], W[:, 2] = c, sn, self._wx * sn - self._wy * c  # wheel rolling Jacobian (n, 3)
-        self._W = W
-        self._basis()
+        K.refresh(self._st, self._pf, self._pa, self.q, self._iq, self._Mbuf, self._P, self._G, self._Nbuf,
+                  *self.bodies, self.armature)
 
     def step_unchecked(self, ud: np.ndarray, ua: np.ndarray, cmd: np.ndarray) -> None:
-        """:meth:`step` without the input checks (the follow loop validates once, upstream)."""
-        lo_d, hi_d = self.sat_drive
-        ud = np.minimum(np.maximum(ud, lo_d), hi_d)
-        ua = np.minimum(np.maximum(ua, self.sat_lo), self.sat_hi)
-        nu = self.nu
-        # steering servos (rate limited); a turn re-projects the velocity (lateral tyre impulse, module doc).
-        # Fast path: the same command array as last tick, already reached.
-        turned = False
-        if cmd is not self._cmd or not self._cmd_reached:
-            d = (cmd - self.steer + math.pi) % (2.0 * math.pi) - math.pi
-            dmax = float(np.abs(d).max())
-            if dmax > 1e-12:
-                self.steer = self.steer + np.minimum(np.maximum(d, -self._steer_step), self._steer_step)
-                self._steer_changed()
-                self.slip = float(np.abs(self._A @ nu[:3]).max())
-                turned = True
-            self._cmd = cmd
-            self._cmd_reached = dmax <= self._steer_step
-        self._reduced()
-        if turned:
-            nu = self._P @ nu
-        W = self._W
-        if self._brake_on:
-            # brakes engaged, drives disabled: strong viscous hold on every wheel and axis (assumption:
-            # BRAKE_FACTOR times the identified damping), no motor force
-            ud = ud * 0.0
-            ua = ua * 0.0
-            f = -BRAKE_FACTOR * self.b_wheel * (W @ nu[:3])
-            tau_ax = -BRAKE_FACTOR * self.b_axes * nu[3:]
-            self._brake_on = False
-        else:
-            f = self.c_wheel * ud - self.b_wheel * (W @ nu[:3])
-            tau_ax = self.c_axes * ua - self.b_axes * nu[3:]
-        vfull = self._vfull
-        vfull[self.iv] = nu
-        h = pin.nonLinearEffects(self.model, self.data, self.q, vfull)[self.iv]
-        self.bias = h  # Coriolis/centrifugal forces of this step (7,), N / N m: for controllers' compensation
-        nu = nu + self._Gc @ (W.T @ f - h[:3]) + self._Ga @ (tau_ax - h[3:])
-        # end stops: an axis that would leave its travel is stopped by an inelastic impulse between the
-        # carriage and the platform (mass-metric projection with that axis locked: momentum is conserved)
-        qa = self.q[self.iq_axes]
-        qn = qa + nu[3:] * self.dt
-        hit = ((qn < self.lower) & (nu[3:] < 0.0)) | ((qn > self.upper) & (nu[3:] > 0.0))
-        if hit.any():
-            nu = self._lock(nu, hit)
-            self.hit_count += int(hit.sum())
-        vfull[self.iv] = nu * self.dt
-        q = pin.integrate(self.model, self.q, vfull)
-        qa = q[self.iq_axes]
-        q[self.iq_axes] = np.minimum(np.maximum(qa, self.lower), self.upper)
-        self.hit_limit = hit
-        self.rolled = self.rolled + self.dt * (W @ nu[:3])
-        self.q = q
-        self.nu = nu
-        self.u_drive = ud
-        self.u_axes = ua
-        self.t += self.dt
-
-    def _lock(self, nu: np.ndarray, locked: np.ndarray) -> np.ndarray:
-        """Project ``nu`` (mass metric) onto the admissible velocities with the ``locked`` axes at rest."""
-        N = self._basis()
-        k = N.shape[1]
-        free = np.flatnonzero(~locked)
-        T = np.zeros((7, k + free.size))
-        T[:3, :k] = N
-        T[3 + free, k + np.arange(free.size)] = 1.0
-        TtM = T.T @ self._M
-        return T @ np.linalg.solve(TtM @ T, TtM @ nu)
+        """:meth:`step` without the input checks (float arrays of the right shapes): the compiled
+        :func:`tfs_kin.plant.kernels.plant_step`."""
+        K.plant_step(ud, ua, cmd, *self.state_arrays())
 
     def brake(self, engaged: bool = True) -> None:
         """Disable the drives for the next step: zero motor force and, when ``engaged``, the brakes hold."""
-        self._brake_on = bool(engaged)
+        self._st[K.ST_BRAKE] = 1.0 if engaged else 0.0
 
     def full_q(self) -> np.ndarray:
         """Configuration (nq) with the MIWD steer and drive joints set from the servos and rolled distance."""
@@ -362,3 +301,36 @@ class PlanarPlant:
         B = np.zeros((6, 3))
         B[3:, :] = Mi @ Cm
         return A, B
+
+
+def _rigid_bodies(model, q_ref, iq_axes) -> tuple:
+    """Body data of eqs 1-2 of :mod:`.kernels` from the Pinocchio model, base at the origin: masses (nb,),
+    centres of mass at ``q_ref`` (nb, 3, base frame), their sensitivities to the four axis values (nb, 3, 4),
+    the rotational inertias about the vertical through each centre of mass (nb,) and the axis values of
+    ``q_ref`` (4,). Raises :class:`~tfs_kin.errors.ModelError` if a body turns with an axis (not prismatic)."""
+    q_ref = np.asarray(q_ref, dtype=float).copy()
+    q_ref[:4] = (0.0, 0.0, 1.0, 0.0)
+    data = model.createData()
+
+    def coms(q):
+        pin.forwardKinematics(model, data, q)
+        out, rots = [], []
+        for j in range(1, model.njoints):
+            out.append(data.oMi[j].act(model.inertias[j].lever))
+            rots.append(data.oMi[j].rotation.copy())
+        return np.array(out), rots
+
+    c_ref, R_ref = coms(q_ref)
+    S = np.zeros((len(c_ref), 3, 4))
+    for k, iq in enumerate(iq_axes):
+        q1 = q_ref.copy()
+        q1[iq] += 1.0
+        c1, R1 = coms(q1)
+        if any(not np.allclose(a, b, atol=1e-12) for a, b in zip(R_ref, R1, strict=True)):
+            raise ModelError("PlanarPlant: an axis joint rotates a body; the planar model needs prismatic axes")
+        S[:, :, k] = c1 - c_ref
+    idx = range(1, model.njoints)
+    mass = np.array([model.inertias[j].mass for j in idx])
+    izz = np.array([(R @ model.inertias[j].inertia @ R.T)[2, 2] for j, R in zip(idx, R_ref, strict=True)])
+    keep = mass > 0.0
+    return mass[keep], c_ref[keep], S[keep], izz[keep], q_ref[iq_axes].copy()

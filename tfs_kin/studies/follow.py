@@ -11,7 +11,8 @@ One way for data to flow, one tick at a time (1 kHz by default):
    to the present tick, with a "predicting" flag;
 4. **controller** at ``controller_hz`` (:mod:`.follow_control`): a plan ``(p, v)`` of the 7 reference DOFs
    ``[x, y, yaw, rx, lx, rz, lz]``;
-5. **Ruckig smoothing** (:class:`tfs_kin.trajectories.OnlineSmoother`): the reference is the plan's linear
+5. **Ruckig smoothing** (:class:`tfs_kin.trajectories.OnlineSmoother`, causal controllers; the preview plan is
+   tracked as it is): the reference is the plan's linear
    extrapolation plus a Ruckig-smoothed blend ``delta``: at each new plan, the jump between the old and the new
    extrapolation is put into ``delta``'s state and Ruckig brings ``delta`` back to rest at 0, jerk-limited. The
    reference is thus continuous in position and velocity with bounded acceleration and jerk, and it does not
@@ -30,6 +31,12 @@ One way for data to flow, one tick at a time (1 kHz by default):
 8. **supervisor** (always; default :class:`tfs_kin.safety.Supervisor`, armed auto): called every tick with the encoder
    readings; when it disables the drives the same tick's voltages are zero and the brakes hold;
 9. **metrics** (SPEC section 9) and the **feasibility bound** (:mod:`.follow_bound`) -> :class:`StudyResult`.
+
+Where it runs: Python once per controller period (sensors against the recorded states of the ticks just run,
+estimator, controller, blend, steering, and the supervisor's verdict for each tick of the period, checked
+after the period and re-run from the period's start where it changed); the ticks themselves in one compiled
+call (:func:`.follow_kernel.run_ticks`, numba). Same results as the tick-by-tick loop to round-off
+(``tests/test_follow_fast.py``; docs/follow.md, "Speed").
 """
 
 from __future__ import annotations
@@ -41,15 +48,17 @@ from pathlib import Path
 
 import numpy as np
 
+from ..control.gains import seed_pd
 from ..errors import InputError, ModelError
 from ..estimation import KinematicFilter
-from ..params import HORIZONTAL_PD, LIMITS, PLATFORM_PD, VERTICAL_PD
+from ..params import LIMITS
 from ..report import StudyResult
 from ..validation import choice, finite_scalar
+from . import follow_kernel as FK
 from .follow_axes import AxisPairServo
 from .follow_control import CONTROLLERS, StationController, StationGeometry, WholeBodyController
 from .follow_motion import JOINTS, SIDES, SubjectMotion, subject_motion
-from .follow_sensors import SensorConfig, SensorStreams
+from .follow_sensors import SensorConfig, SensorFeed, SensorStreams
 
 ACTIVITIES = ("gait", "curvilinear-walk", "chair-rise", "deep-knee-bend", "step-up", "step-down")
 VARIANTS = ("2miwd", "4miwd")
@@ -115,6 +124,10 @@ class FollowConfig:
     blend_velocity: float = 0.0
     sensors: SensorConfig = field(default_factory=SensorConfig)
     bound: bool = True
+    #: preview controller: plan with the horizontal axes' reaction on the platform, feed the planned axis
+    #: accelerations' reaction forward in the platform servo, and track the plan without the causal controllers'
+    #: Ruckig blend (docs/follow.md, "Closing the gap"). False: the first version (one-way coupling, blend)
+    preview_reaction: bool = True
     #: "limiter": tfs_kin.wheels.SteeringLimiter at the controller rate; "icr": the exact ICR inverse, steering
     #: rate limited by the plant's servos only. Default "icr": with the limiter of this build the steering lags
     #: the requested twist by 0.3-0.5 s and the pose loop through it oscillates (CMU 16_15 straight walk:
@@ -173,13 +186,16 @@ def load_motion(cfg: FollowConfig):
 
 
 def _icr_flip(icr, twist, current):
-    """Exact ICR inverse (tfs_kin.wheels) with each wheel flipped to the heading nearer ``current``."""
+    """Exact ICR inverse (tfs_kin.wheels) with each wheel flipped to the heading nearer ``current``.
+    (The flip on Python floats: 2-4 wheels, NumPy's per-call overhead was 25 us at 100 Hz.)"""
     st = icr.inverse(twist, previous=current)
-    ang, spd = np.asarray(st.angles, dtype=float), np.asarray(st.speeds, dtype=float)
-    d = (ang - current + math.pi) % (2.0 * math.pi) - math.pi
-    flip = np.abs(d) > 0.5 * math.pi
-    ang = np.where(flip, (ang + 2.0 * math.pi) % (2.0 * math.pi) - math.pi, ang)
-    return ang, np.where(flip, -spd, spd)
+    ang, spd, cur = st.angles.tolist(), st.speeds.tolist(), np.asarray(current, dtype=float).tolist()
+    two_pi = 2.0 * math.pi
+    for i, (a, c) in enumerate(zip(ang, cur, strict=True)):
+        if abs((a - c + math.pi) % two_pi - math.pi) > 0.5 * math.pi:
+            ang[i] = (a + two_pi) % two_pi - math.pi
+            spd[i] = -spd[i]
+    return np.array(ang), np.array(spd)
 
 
 class _Estimators:
@@ -283,7 +299,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     elif cfg.controller == "preview":
         from .follow_preview import PreviewController
 
-        ctrl = PreviewController(mot, plant, geo, AXIS_REF_MARGIN_M + 1e-3)
+        ctrl = PreviewController(mot, plant, geo, AXIS_REF_MARGIN_M + 1e-3, reaction=cfg.preview_reaction)
         ctrl.dt_s = dt
     elif cfg.controller == "station":
         ctrl = StationController(geo, cfg.lookahead_s, True)
@@ -316,30 +332,46 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
 
     # --- servo gains (seed eqs 19, 27, 38) and feed-forward masses -----------------------------------
     kp_pose = float(cfg.steer_gain_per_s)
-    kp_ax = np.array([HORIZONTAL_PD.kp_v_per_m] * 2 + [VERTICAL_PD.kp_v_per_m] * 2)
-    kd_ax = np.array([HORIZONTAL_PD.kd_v_s_per_m] * 2 + [VERTICAL_PD.kd_v_s_per_m] * 2)
+    # the seed's tuned PD gains (tfs_kin.control.seed_pd); the follow servos act on the encoder velocities of
+    # the simulated plant, so the derivative filter of tfs_kin.control's sampled loops is not used here
+    pds = {c: seed_pd(c) for c in ("platform", "rx", "lx", "rz", "lz")}
+    kp_ax = np.array([pds[c].kp_v_per_m for c in ("rx", "lx", "rz", "lz")])
+    kd_ax = np.array([pds[c].kd_v_s_per_m for c in ("rx", "lx", "rz", "lz")])
     M = plant._mass() + np.diag(plant.armature)
     m_ax = np.diag(M)[3:].copy()
-    M_pp = M[:3, :3].copy()
     # platform servo gains (feed-forward controllers): critically damped, natural frequency PLATFORM_WN_RPS
     kp_pl, kv_pl = PLATFORM_WN_RPS**2, 2.0 * PLATFORM_WN_RPS
     c_pl = plant.c_wheel * plant.n
-    pd_kp, pd_kd = PLATFORM_PD.kp_v_per_m, PLATFORM_PD.kd_v_s_per_m
+    pd_kp, pd_kd = pds["platform"].kp_v_per_m, pds["platform"].kd_v_s_per_m
     pd_scale = np.array([1.0, 1.0, M[2, 2] / M[0, 0]])
     n = plant.n
     axis_servo = AxisPairServo(m_ax, M[3:, :3], plant.c_axes, plant.b_axes, plant.sat_lo, plant.sat_hi,
                                geo.axis_lo + AXIS_REF_MARGIN_M, geo.axis_hi - AXIS_REF_MARGIN_M, kp_ax, kd_ax)
 
     steer_step = plant.max_steer_rate * dt
-    jump_max = STEER_IMPULSE_ACCEL_MPS2 * dt
-    steer_slowed = steer_held = held = 0
     hold_max = int(round(STEER_HOLD_MAX_S / dt))
+    lp = np.zeros(FK.N_LP)
+    lp[FK.LP_DT], lp[FK.LP_KP_POSE], lp[FK.LP_VLIN], lp[FK.LP_WMAX] = dt, kp_pose, vlin, wmax
+    lp[FK.LP_DRIVE], lp[FK.LP_KP_PL], lp[FK.LP_KV_PL], lp[FK.LP_C_PL] = L.drive_speed_mps, kp_pl, kv_pl, c_pl
+    lp[FK.LP_PD_KP], lp[FK.LP_PD_KD], lp[FK.LP_FF] = pd_kp, pd_kd, float(feedforward)
+    lp[FK.LP_BIAS_COMP], lp[FK.LP_POSE_SAT_M], lp[FK.LP_POSE_SAT_RAD] = float(BIAS_COMPENSATION), POSE_ERR_SAT_M, \
+        POSE_ERR_SAT_RAD
+    lp[FK.LP_STEER_STEP], lp[FK.LP_JUMP_MAX] = steer_step, STEER_IMPULSE_ACCEL_MPS2 * dt
+    lp[FK.LP_HOLD_JUMP], lp[FK.LP_HOLD_MAX], lp[FK.LP_PREVIEW] = STEER_HOLD_JUMP_MPS, hold_max, float(pre_P is not None)
+    lp[FK.LP_PD_SX : FK.LP_PD_SZ + 1] = pd_scale
+    axp = axis_servo.params()
+    couple = np.ascontiguousarray(axis_servo.couple)
+    M_p = np.ascontiguousarray(M[:3, :])
+    cnt = np.zeros(3)
 
+    preview = pre_P is not None
+    #: the preview plan tracked as it is (no blend of re-plan jumps: its tables are continuous)
+    preview_direct = preview and cfg.preview_reaction
+    lp[FK.LP_AXIS_FF] = float(preview_direct)
+    if not preview:
+        pre_P = pre_V = pre_A = np.zeros((1, 7))
     est = _Estimators(sc, cfg.heading_process_noise, cfg.joint_process_noise)
-    cam_q: list = []  # (t_arrive, t_capture, z)
-    las_q: list = []
-    ic = il = 0
-    n_cam, n_las = streams.cam_t.size, streams.las_t.size
+    feed = SensorFeed(streams, mot, geo, dt, K, est, plant.q, plant.iq_axes)
 
     # --- recording buffers -------------------------------------------------------------------------------
     S_pose = np.empty((K, 3))
@@ -351,55 +383,45 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     S_speed = np.empty((K, n))
     S_ref = np.empty((K, 7))
     S_blend = np.empty((K, 7))
-    S_pred = np.zeros((K, 2), dtype=bool)
     S_xray = np.ones(K, dtype=bool)
     S_drives = np.ones(K, dtype=bool)
     S_slip = np.empty(K)
     S_est = np.full((K, 6), np.nan)  # joint (3) and torso (3) estimates at "now", held between controller ticks
     est_j = est_t = np.full(3, np.nan)
     S_twist_err = np.empty(K)
+    records = (S_pose, S_axes, S_nu, S_ud, S_ua, S_steer, S_speed, S_ref, S_blend, S_slip, S_twist_err)
 
     plan_p, plan_v, t_plan = ref_p.copy(), ref_v.copy(), 0.0
     joint_fn = lambda t: est.joint.predict(t)  # noqa: E731
     torso_fn = lambda t: est.torso.predict(t)  # noqa: E731
-    sup_inputs = None
-    if supervisor is not None:
-        from ..safety.supervisor import SafetyInputs
-    bc_x0, lz_i = geo.bc_x0, 3
+    from ..safety.supervisor import SafetyInputs
+
     ctrl_ticks = 0
-    step_plant = plant.step_unchecked
     report_every = max(1, K // 50)
-    drives_on = True
+    guess = (True, False)  # the supervisor's last verdict: (drives enabled, brakes engaged)
+    zero7 = [0.0] * 7
+    zero_blend = np.zeros((period, 7))
+    wheels = plant.wheels
+    pstate = plant.state_arrays()
+    iq = plant.iq_axes
     loop0 = time.perf_counter()
-    for k in range(K):
-        t = k * dt
-        q = plant.q
-        yaw = math.atan2(q[3], q[2])
-        c, s = math.cos(yaw), math.sin(yaw)
-        ax = q[plant.iq_axes]
-        # 2. sensors: capture on this tick, deliver after the latency
-        while ic < n_cam and streams.cam_t[ic] <= t + 1e-12:
-            bxx = bc_x0 + ax[1]
-            bc = np.array([q[0] + c * bxx - s * geo.bc_y, q[1] + s * bxx + c * geo.bc_y, ax[lz_i]])
-            tc, z = streams.camera(ic, mot.joint[k], (q[0], q[1], yaw), bc)
-            cam_q.append((tc + sc.camera_latency_s, tc, z))
-            ic += 1
-        while il < n_las and streams.las_t[il] <= t + 1e-12:
-            lxy = (q[0] + c * geo.laser_xy[0] - s * geo.laser_xy[1], q[1] + s * geo.laser_xy[0] + c * geo.laser_xy[1])
-            tl, z = streams.laser(il, mot.chest[k, :2], mot.torso[k, 2], (q[0], q[1], yaw), lxy)
-            las_q.append((tl + sc.laser_latency_s, tl, z))
-            il += 1
-        # 3. estimator
-        while cam_q and cam_q[0][0] <= t + 1e-12:
-            _, tc, z = cam_q.pop(0)
-            est.joint.update(tc, z)
-        while las_q and las_q[0][0] <= t + 1e-12:
-            _, tl, z = las_q.pop(0)
-            est.torso.update(tl, z)
+    # Python runs once per controller period (sensors, estimator, controller, blend, steering, supervisor); the
+    # ticks in between run compiled (follow_kernel.run_ticks)
+    for k0 in range(0, K, period):
+        k1 = min(k0 + period, K)
+        t = k0 * dt
+        # 2.-3. sensors captured up to this tick (against the recorded platform states), estimator updates
+        feed.advance(k0, S_pose, S_axes)
         ready = est.joint.initialised and est.torso.initialised
         # 4. controller -> plan; 5. blend the jump with Ruckig
         tau = t - t_plan
-        if ready and k % period == 0:
+        if ready and preview_direct:
+            plan_p, plan_v = ctrl.plan(t, joint_fn, torso_fn, ref_p, ref_v)
+            est_j, _ = est.joint.predict(t)
+            est_t, _ = est.torso.predict(t)
+            t_plan, tau = t, 0.0
+            ctrl_ticks += 1
+        elif ready:
             old_p = plan_p + plan_v * tau
             old_v = plan_v
             plan_p, plan_v = ctrl.plan(t, joint_fn, torso_fn, ref_p, ref_v)
@@ -412,149 +434,74 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             blend.reset(blend.position + old_p - plan_p, bv, ba)
             t_plan, tau = t, 0.0
             ctrl_ticks += 1
-        bp, bv, ba = blend.update([0.0] * 7)
-        if pre_P is None:
-            ref_p = plan_p + plan_v * (tau + dt) + np.array(bp)
-            ref_v = plan_v + np.array(bv)
-            ref_a = np.array(ba)
-        else:  # preview: the plan on every tick (end of the tick), with its acceleration fed forward
-            k1 = min(k + 1, K - 1)
-            ref_p = pre_P[k1] + np.array(bp)
-            ref_v = pre_V[k1] + np.array(bv)
-            ref_a = pre_A[k1] + np.array(ba)
-        # 6. platform twist: reference + pose feedback, in the base frame, through the steering limiter
-        ex, ey = ref_p[0] - q[0], ref_p[1] - q[1]
-        eth = (ref_p[2] - yaw + math.pi) % (2.0 * math.pi) - math.pi
-        vxr = c * ref_v[0] + s * ref_v[1]
-        vyr = -s * ref_v[0] + c * ref_v[1]
-        # pose errors saturated (POSE_ERR_SAT_M / _RAD) so that a large error cannot turn the steering into a
-        # spin: the steering follows the reference motion plus a bounded correction
-        ebx, eby = c * ex + s * ey, -s * ex + c * ey
-        ebn = math.hypot(ebx, eby)
-        if ebn > POSE_ERR_SAT_M:
-            ebx, eby = ebx * POSE_ERR_SAT_M / ebn, eby * POSE_ERR_SAT_M / ebn
-        eths = min(max(eth, -POSE_ERR_SAT_RAD), POSE_ERR_SAT_RAD)
-        twx, twy = vxr + kp_pose * ebx, vyr + kp_pose * eby
-        twz = min(max(ref_v[2] + kp_pose * eths, -wmax), wmax)
-        sp = math.hypot(twx, twy)
-        if sp > vlin:  # the pose feedback never asks for more than the platform's speed limit
-            twx, twy = twx * vlin / sp, twy * vlin / sp
-        # no wheel is asked for more than its drive-speed limit: scale the whole twist (same ICR, so the wheels
-        # stay consistent with one rigid-body motion), as tfs_kin.wheels.desaturate does for wheel speeds
-        wmax_sp = float(np.max(np.abs(icr.inverse((twx, twy, twz)).speeds)))
-        if wmax_sp > L.drive_speed_mps:
-            f = L.drive_speed_mps / wmax_sp
-            twx, twy, twz = twx * f, twy * f, twz * f
-        tw = (twx, twy, twz)
-        # steering at the controller rate; drive speeds every tick: the part of the twist that the present
-        # steer angles admit (projection on the plant's admissible twists), so no wheel fights another
-        if k % period == 0:
-            if lim_step is not None:
-                states, _ = lim_step(tw)
-                angles = states.angles
-                if not np.isfinite(angles).all():
-                    # safe fallback: the exact ICR inverse (flipped to the nearer heading); counted
-                    angles = _icr_flip(icr, tw, plant.steer)[0]
-                    limiter.reset(angles)
-                    fallback_ticks += 1
-            else:
-                angles = _icr_flip(icr, tw, plant.steer)[0]
-        Nb = plant._N
-        achieved = Nb @ (Nb.T @ np.array(tw))
-        speeds = plant._W @ achieved
-        top = float(np.max(np.abs(speeds)))
-        if top > L.drive_speed_mps:  # the projection can lengthen a wheel's speed slightly: scale back uniformly
-            achieved *= L.drive_speed_mps / top
-            speeds *= L.drive_speed_mps / top
-        # 7. servos
-        nu = plant.nu
-        W = plant._W
-        # platform servo in twist space: the generalized force that gives a second-order error response, pushed
-        # along the admissible direction(s) with the least wheel force (the only part the wheels can produce)
-        e3 = np.array([ebx, eby, eths])
-        ev3 = np.array([vxr, vyr, ref_v[2]]) - nu[:3]
-        if feedforward:
-            a3 = np.array([c * ref_a[0] + s * ref_a[1], -s * ref_a[0] + c * ref_a[1], ref_a[2]])
-            F3 = M_pp @ (a3 + kv_pl * ev3 + kp_pl * e3) + plant.b_wheel * (W.T @ (W @ nu[:3]))
-        else:  # the seed's PD (eq 19) per platform DOF, yaw scaled to the same bandwidth; no feed-forward
-            F3 = c_pl * (pd_kd * ev3 + pd_kp * e3) * pd_scale
-        WN = W @ Nb
-        G = WN.T @ WN
-        fw = WN @ np.linalg.solve(G, Nb.T @ F3) if G.shape[0] > 1 else WN[:, 0] * (float(Nb[:, 0] @ F3) / G[0, 0])
-        ud = fw / plant.c_wheel
-        # the axes keep the beam where the plan put it although the platform is off its own reference:
-        # the platform's base-x tracking error goes into the horizontal axes' reference (kinematic decoupling)
-        ebx = c * ex + s * ey
-        evx = vxr - nu[0]
-        ax_ref = ref_p[3:].copy()
-        ax_v = ref_v[3:].copy()
-        ax_ref[:2] += ebx
-        ax_v[:2] += evx
-        # one law per axis pair (follow_axes: common + differential mode, equal saturation scaling, one
-        # travel): the alignment invariant; decoupling of the platform's acceleration (eq 41, with its yaw)
-        a3p = np.array([c * ref_a[0] + s * ref_a[1], -s * ref_a[0] + c * ref_a[1], ref_a[2]])
-        bias_ax = plant.bias[3:] if BIAS_COMPENSATION else None
-        ua = axis_servo.voltages(ax_ref, ax_v, ref_a[3:], a3p, ax, nu[3:], feedforward, bias_ax)
-        # 8. supervisor: may cut the drives (zero voltage, brakes) and the x-ray within this tick
-        if supervisor is not None:
-            sup_inputs = SafetyInputs(rx_m=float(ax[0]), lx_m=float(ax[1]), rz_m=float(ax[2]), lz_m=float(ax[3]))
-            out = supervisor.step(t, sup_inputs)
-            drives_on = bool(out.drives_enabled)
-            S_xray[k] = bool(out.xray_on)
-            if not drives_on:
-                ud = np.zeros(n)
-                ua = np.zeros(4)
-                plant.brake(bool(out.brakes_engaged))
-        S_drives[k] = drives_on
-        # steering slowed where it would kick the axes apart: the lateral tyre impulse of this tick's steer
-        # step may change the pairs' differential velocity by at most STEER_IMPULSE_ACCEL_MPS2 * dt
-        cmd = angles
-        dst = (angles - plant.steer + math.pi) % (2.0 * math.pi) - math.pi
-        np.clip(dst, -steer_step, steer_step, out=dst)
-        if np.any(dst != 0.0):
-            cand = plant.steer + dst
-            jmp = plant.reprojection_jump(cand)
-            dvd = max(abs(jmp[3] - jmp[4]), abs(jmp[5] - jmp[6]))
-            if dvd > jump_max:
-                steer_slowed += 1
-                cand = plant.steer + dst * (jump_max / dvd)
-                # the plant's admissible set switches discontinuously where two wheel lines become nearly
-                # parallel (PlanarPlant PARALLEL_TOL): a shortened step can still carry the whole impulse
-                # (beyond STEER_HOLD_JUMP_MPS).
-                # Then hold the steering (the platform servo brings the velocity along the new twist) for at
-                # most STEER_HOLD_MAX_S, after which the step is taken anyway (counted)
-                jmp = plant.reprojection_jump(cand)
-                if max(abs(jmp[3] - jmp[4]), abs(jmp[5] - jmp[6])) > STEER_HOLD_JUMP_MPS and held < hold_max:
-                    cand = plant.steer.copy()
-                    held += 1
-                    steer_held += 1
-                else:
-                    held = 0
-            else:
-                held = 0
-            cmd = cand
-        step_plant(ud, ua, cmd)
-        # 9. record
-        S_pose[k] = plant.q[0], plant.q[1], math.atan2(plant.q[3], plant.q[2])
-        S_axes[k] = plant.q[plant.iq_axes]
-        S_nu[k] = plant.nu
-        S_ud[k] = plant.u_drive
-        S_ua[k] = plant.u_axes
-        S_steer[k] = plant.steer
-        S_speed[k] = speeds
-        S_ref[k] = ref_p
-        S_blend[k] = bp
-        S_slip[k] = plant.slip
-        S_est[k, :3] = est_j
-        S_est[k, 3:] = est_t
-        S_twist_err[k] = abs(achieved[0] - tw[0]) + abs(achieved[1] - tw[1]) + abs(achieved[2] - tw[2])
-        if ready:
-            S_pred[k] = est.joint.predicting(t), est.torso.predicting(t)
+        S_est[k0:k1, :3] = est_j
+        S_est[k0:k1, 3:] = est_t
+        # the blend does not depend on the plant: its samples of this period at once, (3, m, 7)
+        if preview_direct:
+            BP = BV = BA = zero_blend[: k1 - k0]
         else:
-            S_pred[k] = True, True
-        if progress is not None and k % report_every == 0:
-            progress(k / K)
+            BP, BV, BA = np.array([blend.update(zero7) for _ in range(k1 - k0)]).transpose(1, 0, 2).copy()
+        # 6. steering at the controller rate, for the twist of this tick
+        if preview:
+            kk = min(k0 + 1, K - 1)
+            r_p, r_v = pre_P[kk] + BP[0], pre_V[kk] + BV[0]
+        else:
+            r_p, r_v = plan_p + plan_v * (tau + dt) + BP[0], plan_v + BV[0]
+        tw = tuple(FK.twist_command(plant.q, r_p, r_v, lp, wheels)[0])
+        if lim_step is not None:
+            states, _ = lim_step(tw)
+            angles = states.angles
+            if not np.isfinite(angles).all():
+                # safe fallback: the exact ICR inverse (flipped to the nearer heading); counted
+                angles = _icr_flip(icr, tw, plant.steer)[0]
+                limiter.reset(angles)
+                fallback_ticks += 1
+        else:
+            angles = _icr_flip(icr, tw, plant.steer)[0]
+        angles = np.ascontiguousarray(angles, dtype=float)
+        # 7.-9. the ticks of this period, compiled; 8. the supervisor is asked on every tick with that tick's
+        # encoder readings. Its verdict is assumed unchanged over the period and checked tick by tick
+        # afterwards; where it changed, the period is re-run from its start up to that tick with the new
+        # verdict (the plant is deterministic), so every tick uses the verdict of the same tick, as before
+        kk = k0
+        while kk < k1:
+            snap, cnt0 = plant.snapshot(), cnt.copy()
+            ax_prev = plant.q[iq].tolist()
+            m = k1 - kk
+            drives = np.full(m, guess[0])
+            brakes = np.full(m, guess[1])
+            off = kk - k0
+            FK.run_ticks(kk, k1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP[off:], BV[off:], BA[off:], angles,
+                         drives, brakes, lp, M_p, couple, axp, cnt, *records, *pstate)
+            enc = [ax_prev, *S_axes[kk : k1 - 1].tolist()]
+            changed = None
+            for j in range(m):
+                e = enc[j]
+                out = supervisor.step((kk + j) * dt, SafetyInputs(rx_m=e[0], lx_m=e[1], rz_m=e[2], lz_m=e[3]))
+                verdict = (bool(out.drives_enabled), bool(out.brakes_engaged))
+                S_xray[kk + j] = bool(out.xray_on)
+                S_drives[kk + j] = verdict[0]
+                if verdict[0] != guess[0] or (not verdict[0] and verdict[1] != guess[1]):
+                    changed, guess = j, verdict
+                    break
+            if changed is None:
+                break
+            plant.restore(snap)
+            cnt[:] = cnt0
+            drives[changed], brakes[changed] = guess
+            FK.run_ticks(kk, kk + changed + 1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP[off:], BV[off:],
+                         BA[off:], angles, drives, brakes, lp, M_p, couple, axp, cnt, *records, *pstate)
+            kk += changed + 1
+        # the reference of the last tick (the causal controllers plan from it)
+        jl = k1 - 1 - k0
+        ref_p = S_ref[k1 - 1].copy()
+        ref_v = pre_V[min(k1, K - 1)] + BV[jl] if preview else plan_v + BV[jl]
+        if progress is not None and (k0 // report_every) != (k1 // report_every):
+            progress(k0 / K)
     loop_wall = time.perf_counter() - loop0
+    feed.advance(K - 1, S_pose, S_axes)  # samples arriving after the last controller tick (flags only)
+    S_pred = feed.predicting_series()
+    steer_slowed, steer_held = int(cnt[FK.CNT_SLOWED]), int(cnt[FK.CNT_HELD])
     series = {
         "t": mot.t, "pose": S_pose, "axes": S_axes, "nu": S_nu, "u_drive": S_ud, "u_axes": S_ua,
         "steer": S_steer, "speed_cmd": S_speed, "ref": S_ref, "blend": S_blend, "predicting": S_pred, "xray_on": S_xray,
@@ -571,6 +518,10 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     #: simulated time / wall time of the closed loop alone (the JSON timing counts the whole run: motion
     #: generation, loop, metrics and the bound's LPs)
     metrics["loop_realtime_factor"] = mot.duration_s / loop_wall if loop_wall > 0 else None
+    if controller_used == "preview":  # what the plan itself expects (perfect tracking): separates plan and servos
+        metrics["preview_planned_joint_x_max_mm"] = ctrl.lp["joint_x_mm"]
+        metrics["preview_planned_joint_z_max_mm"] = ctrl.lp["joint_z_mm"]
+        metrics["preview_planned_standoff_max_mm"] = ctrl.lp["standoff_mm"]
     extra = {}
     if cfg.bound:
         from .follow_bound import feasibility_bound

@@ -28,7 +28,11 @@ the soft limits (an interlock: the supervisor stops the run there).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from ..plant.kernels import jit
 
 #: natural frequency of the differential (alignment) mode, rad/s (w_d dt = 0.2 at 1 kHz: stable). Assumption,
 #: measured: a 0.6 mm gap already asks for the full 10 V of a horizontal axis, which keeps the gap of the
@@ -70,6 +74,16 @@ class AxisPairServo:
         self.kd_a = kd[det] * self.c[det] / self.m[det]
         self.wd = float(align_wn_rps)
 
+    def params(self) -> np.ndarray:
+        """The servo as one parameter table (9, 4) for the compiled law :func:`axis_voltages`: rows m, c, b,
+        sat_lo, sat_hi, then [lo_h, lo_v, hi_h, hi_v], [kp_h, kp_v, kd_h, kd_v], [w_d, wall decel, wall gain, 0]."""
+        t = np.zeros((9, 4))
+        t[0], t[1], t[2], t[3], t[4] = self.m, self.c, self.b, self.sat_lo, self.sat_hi
+        t[5] = (*self.lo, *self.hi)
+        t[6] = (*self.kp_a, *self.kd_a)
+        t[7, :3] = self.wd, WALL_DECEL_MPS2, WALL_GAIN_PER_S
+        return t
+
     def pair_reference(self, ref, ref_v, ref_a):
         """One reference per pair (the detector side's: the image is taken there), clipped to the pair's
         travel; where clipped, velocity and acceleration moving further out are zeroed. Returns (r, r', r'')
@@ -77,11 +91,7 @@ class AxisPairServo:
         r = np.array([ref[1], ref[3]], dtype=float)
         rv = np.array([ref_v[1], ref_v[3]], dtype=float)
         ra = np.array([ref_a[1], ref_a[3]], dtype=float)
-        out_lo, out_hi = r <= self.lo, r >= self.hi
-        r = np.minimum(np.maximum(r, self.lo), self.hi)
-        stop = (out_lo & (rv < 0.0)) | (out_hi & (rv > 0.0))
-        rv[stop] = 0.0
-        ra[out_lo | out_hi] = 0.0
+        _pair_reference(r, rv, ra, self.params())
         return r, rv, ra
 
     def voltages(self, ref, ref_v, ref_a, a_platform, x, v, feedforward: bool = True, bias=None) -> np.ndarray:
@@ -91,44 +101,14 @@ class AxisPairServo:
         the plant's last ``bias[3:]``; the carriages are flung outwards when the platform yaws).
         ``feedforward=False`` (the seed's PD baseline) drops the reference acceleration and damping
         feed-forward but keeps the decoupling, the bias compensation and the alignment law."""
-        r, rv, ra = self.pair_reference(ref, ref_v, ref_a)
-        xs, xd_ = x[[0, 2]], x[[1, 3]]
-        vs, vd_ = v[[0, 2]], v[[1, 3]]
-        xm, vm = 0.5 * (xs + xd_), 0.5 * (vs + vd_)
-        a_m = self.kp_a * (r - xm) + self.kd_a * (rv - vm)
-        if feedforward:
-            a_m = a_m + ra
-        # travel barrier: never move towards an end of the pair's travel faster than the pair can stop there
-        # with WALL_DECEL_MPS2 (v_max = sqrt(2 a d)); the error is driven to that speed at WALL_GAIN_PER_S
-        v_hi = np.sqrt(2.0 * WALL_DECEL_MPS2 * np.maximum(self.hi - xm, 0.0))
-        v_lo = -np.sqrt(2.0 * WALL_DECEL_MPS2 * np.maximum(xm - self.lo, 0.0))
-        a_m = np.minimum(a_m, WALL_GAIN_PER_S * (v_hi - vm))
-        a_m = np.maximum(a_m, WALL_GAIN_PER_S * (v_lo - vm))
-        a_d = -(self.wd * self.wd) * (xs - xd_) - 2.0 * self.wd * (vs - vd_)
-        sign = np.array([0.5, -0.5, 0.5, -0.5])
-        a_m4 = np.repeat(a_m, 2)
-        a_d4 = np.repeat(a_d, 2) * sign
-        d = self.m * a_d4 / self.c  # alignment: never scaled
-        p = self.couple @ np.asarray(a_platform, dtype=float) / self.c
-        if feedforward:
-            p = p + self.b * v / self.c
-        if bias is not None:
-            p = p + np.asarray(bias, dtype=float) / self.c
-        q = self.m * a_m4 / self.c
-        # saturation in priority order, each level scaled alike on both sides of a pair: alignment d first,
-        # then the decoupling / damping / bias part p (mu), then the common-mode tracking q (lambda)
-        mu, lam = np.ones(2), np.ones(2)
-        for j in range(2):
-            for i in (2 * j, 2 * j + 1):
-                mu[j] = min(mu[j], _max_scale(d[i], p[i], self.sat_lo[i], self.sat_hi[i]))
-        base = d + np.repeat(mu, 2) * p
-        for j in range(2):
-            for i in (2 * j, 2 * j + 1):
-                lam[j] = min(lam[j], _max_scale(base[i], q[i], self.sat_lo[i], self.sat_hi[i]))
-        return base + np.repeat(lam, 2) * q
+        f = lambda a, n: np.ascontiguousarray(a, dtype=float).reshape(n)  # noqa: E731
+        b = np.zeros(4) if bias is None else f(bias, 4)
+        return axis_voltages(f(ref, 4), f(ref_v, 4), f(ref_a, 4), f(a_platform, 3), f(x, 4), f(v, 4),
+                             bool(feedforward), bias is not None, b, self.couple, self.params())
 
 
-def _max_scale(p: float, q: float, lo: float, hi: float) -> float:
+@jit
+def _max_scale(p, q, lo, hi):
     """Largest ``lam`` in [0, 1] with ``lo <= p + lam q <= hi`` (0 when even ``p`` alone is outside)."""
     if not lo <= p <= hi:
         return 0.0
@@ -137,3 +117,67 @@ def _max_scale(p: float, q: float, lo: float, hi: float) -> float:
     if q < -1e-12:
         return min(1.0, (lo - p) / q)
     return 1.0
+
+
+@jit
+def _pair_reference(r, rv, ra, par):
+    """In place: the pair references (2,) clipped to the pair's travel (see :meth:`AxisPairServo.pair_reference`)."""
+    for j in range(2):
+        lo, hi = par[5, j], par[5, 2 + j]
+        out_lo, out_hi = r[j] <= lo, r[j] >= hi
+        r[j] = min(max(r[j], lo), hi)
+        if (out_lo and rv[j] < 0.0) or (out_hi and rv[j] > 0.0):
+            rv[j] = 0.0
+        if out_lo or out_hi:
+            ra[j] = 0.0
+
+
+@jit
+def axis_voltages(ref, ref_v, ref_a, a_platform, x, v, feedforward, use_bias, bias, couple, par):
+    """Eq 1 of the module doc, compiled (the follow loop calls it every tick): voltages (4,) of [rx, lx, rz, lz]
+    for the references (4,; the detector side's used for both), the platform acceleration (3, base frame), the
+    encoders ``x``/``v`` (4,), the axes' bias forces (4, N, used when ``use_bias``), ``couple`` (4, 3) and the
+    parameter table ``par`` of :meth:`AxisPairServo.params`."""
+    r = np.array([ref[1], ref[3]])
+    rv = np.array([ref_v[1], ref_v[3]])
+    ra = np.array([ref_a[1], ref_a[3]])
+    _pair_reference(r, rv, ra, par)
+    wd, wall_a, wall_k = par[7, 0], par[7, 1], par[7, 2]
+    out = np.empty(4)
+    for j in range(2):
+        s, d = 2 * j, 2 * j + 1  # source and detector side of the pair
+        xm, vm = 0.5 * (x[s] + x[d]), 0.5 * (v[s] + v[d])
+        a_m = par[6, j] * (r[j] - xm) + par[6, 2 + j] * (rv[j] - vm)
+        if feedforward:
+            a_m = a_m + ra[j]
+        # travel barrier: never move towards an end faster than the pair can stop there (v_max = sqrt(2 a d))
+        v_hi = math.sqrt(2.0 * wall_a * max(par[5, 2 + j] - xm, 0.0))
+        v_lo = -math.sqrt(2.0 * wall_a * max(xm - par[5, j], 0.0))
+        a_m = min(a_m, wall_k * (v_hi - vm))
+        a_m = max(a_m, wall_k * (v_lo - vm))
+        a_d = -(wd * wd) * (x[s] - x[d]) - 2.0 * wd * (v[s] - v[d])
+        dd = np.empty(2)
+        pp = np.empty(2)
+        qq = np.empty(2)
+        for side in range(2):
+            i = s + side
+            sign = 0.5 if side == 0 else -0.5
+            dd[side] = par[0, i] * (a_d * sign) / par[1, i]  # alignment: never scaled
+            acc = couple[i, 0] * a_platform[0] + couple[i, 1] * a_platform[1] + couple[i, 2] * a_platform[2]
+            pp[side] = acc / par[1, i]
+            if feedforward:
+                pp[side] = pp[side] + par[2, i] * v[i] / par[1, i]
+            if use_bias:
+                pp[side] = pp[side] + bias[i] / par[1, i]
+            qq[side] = par[0, i] * a_m / par[1, i]
+        # saturation in priority order, each level scaled alike on both sides: alignment d first, then the
+        # decoupling / damping / bias part p (mu), then the common-mode tracking q (lambda)
+        mu = 1.0
+        for side in range(2):
+            mu = min(mu, _max_scale(dd[side], pp[side], par[3, s + side], par[4, s + side]))
+        lam = 1.0
+        for side in range(2):
+            lam = min(lam, _max_scale(dd[side] + mu * pp[side], qq[side], par[3, s + side], par[4, s + side]))
+        for side in range(2):
+            out[s + side] = dd[side] + mu * pp[side] + lam * qq[side]
+    return out

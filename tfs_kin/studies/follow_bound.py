@@ -6,8 +6,9 @@ the forces boxed by the amplifier saturation ``|F| <= C u_max``. Each program mi
 ``t`` over the horizon (min-max written as an LP: ``-t <= e_k <= t``):
 
 * **joint, image x** -- the platform (world x and y, total mass, the channel's damping, one force box per
-  world axis) and the detector-side horizontal axis along the course ``h_k`` (its reaction to the platform's
-  acceleration included, travel limited to the soft limits); error ``e_k = (j_k - p_k) . h_k - x_bc - a_k``,
+  world axis) and the detector-side horizontal axis along the course ``h_k`` (coupled both ways: the axis'
+  reaction to the platform's acceleration and the platform's to the axis pair's, ``m_c a''`` with ``m_c`` the
+  mass the pair moves; travel limited to the soft limits); error ``e_k = (j_k - p_k) . h_k - x_bc - a_k``,
   with the subject kept between the wings (lateral chest offset within ``LATERAL_M``);
 * **joint, image z** -- the vertical axis (gravity compensated, eq 32 saturation) under the joint height;
 * **subject** -- the chest standoff error along the laser line (platform only), lateral offset constrained;
@@ -31,6 +32,7 @@ from scipy import sparse
 from scipy.optimize import linprog
 
 from ..errors import InfeasibleError
+from ..params import LIMITS
 
 #: half-width the chest may move sideways between the wings (m): assumption, wing gap 1.0 m minus a 0.5 m
 #: wide torso
@@ -104,16 +106,21 @@ class _LP:
         return A, np.concatenate(b)
 
     def solve(self, objective_index, slack=None):
+        """Minimise the variable(s) ``objective_index`` (+ 10 x ``slack``); returns the solution vector."""
         c = np.zeros(self.n)
         c[objective_index] = 1.0
         if slack is not None:
             c[slack] = 10.0  # the subject leaving the gap weighs 10x the tracking error
+        return self.minimize(c, "feasibility bound")
+
+    def minimize(self, c, what: str = "LP"):
+        """Minimise ``c . x`` over the rows and bounds (HiGHS); :class:`InfeasibleError` naming ``what``."""
         A_eq, b_eq = self._mat(self.eq, self.n)
         A_ub, b_ub = self._mat(self.ub, self.n)
         bounds = np.column_stack([np.concatenate(self.lo), np.concatenate(self.hi)])
         res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
         if res.status != 0:
-            raise InfeasibleError(f"feasibility bound: LP not solved ({res.message})")
+            raise InfeasibleError(f"{what}: LP not solved ({res.message})")
         return res.x
 
 
@@ -137,13 +144,47 @@ def _dyn(lp, p, v, F, A, B, extra=None):
     lp.add_eq(cols_v, vals_v, rhs_v)
 
 
-def _horizontal_axis(lp, vx, vy, hx, hy, h, lo, hi, force_n, m_a, A, B, a0, va0):
+def _axis_reaction(va, hx, hy, h, m_c):
+    """``extra`` terms of :func:`_dyn` for the platform's world x and y: the reaction ``-m_c a'' h_k`` of the
+    horizontal axes accelerating along the course direction ``h_k`` (``a'' = (va[k+1] - va[k]) / dt``; m_c the
+    platform-axes coupling mass of the mass matrix, both axes of the pair moving together). Returns
+    ``(extra_x, extra_y)`` as ``(cols, w)`` pairs (w: force per unit of the columns)."""
+    N = va.size - 1
+    k = np.arange(N)
+    cols = np.stack([va[k + 1], va[k]], axis=1)
+    base = np.array([-m_c / h, m_c / h])
+    return (cols, hx[:-1, None] * base), (cols, hy[:-1, None] * base)
+
+
+def _platform_dyn(lp, px, vx, py, vy, Fx, Fy, A, B, reaction=None):
+    """The platform's world x and y channels, with the axes' reaction (:func:`_axis_reaction`) when given."""
+    if reaction is None:
+        _dyn(lp, px, vx, Fx, A, B)
+        _dyn(lp, py, vy, Fy, A, B)
+        return
+    for p, v, F, (cols, w) in ((px, vx, Fx, reaction[0]), (py, vy, Fy, reaction[1])):
+        _dyn(lp, p, v, F, A, B, extra=(cols, w * B[0], w * B[1]))
+
+
+def _speed_octagon(lp, vx, vy, vmax):
+    """Rows |vx|, |vy| <= vmax and |vx +- vy| <= sqrt(2) vmax: the octagon around the speed circle (within 8 %)."""
+    n = vx.size
+    for v in (vx, vy):
+        lp.add_ub(v[:, None], np.ones((n, 1)), np.full(n, vmax))
+        lp.add_ub(v[:, None], -np.ones((n, 1)), np.full(n, vmax))
+    for sgn in (1.0, -1.0):
+        for sv in (1.0, -1.0):
+            lp.add_ub(np.stack([vx, vy], axis=1), np.tile([sgn, sgn * sv], (n, 1)), np.full(n, math.sqrt(2.0) * vmax))
+
+
+def _horizontal_axis(lp, vx, vy, hx, hy, h, lo, hi, force_n, m_a, A, B, a0, va0, a=None, va=None):
     """Variables (a, va) of a horizontal axis carried by the platform: box [lo, hi] m, force within +-force_n,
     driven also by its reaction to the platform's acceleration along the course direction h (eq 41:
-    input -m_a (v[k+1] - v[k]) . h / dt), starting at (a0, va0)."""
+    input -m_a (v[k+1] - v[k]) . h / dt), starting at (a0, va0). ``a``/``va``: variables created beforehand
+    (to couple the platform's dynamics to them, :func:`_axis_reaction`)."""
     N = vx.size - 1
-    a = lp.var(N + 1, lo, hi)
-    va = lp.var(N + 1)
+    a = lp.var(N + 1, lo, hi) if a is None else a
+    va = lp.var(N + 1) if va is None else va
     F = lp.var(N, -force_n, force_n)
     k = np.arange(N)
     ec = np.stack([vx[k + 1], vx[k], vy[k + 1], vy[k]], axis=1)
@@ -162,8 +203,10 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
     :class:`~tfs_kin.studies.follow_control.StationGeometry`. Returns ``joint_error_max_mm``,
     ``joint_error_x_max_mm``, ``joint_error_z_max_mm``, ``subject_error_max_mm``, ``heading_error_max_deg`` (all
     lower bounds),
-    ``lateral_excess_mm`` (how far the chest must leave the +-LATERAL_M corridor at best; 0 when it can stay) and
-    ``step_s``. Raises :class:`~tfs_kin.errors.InfeasibleError` if HiGHS fails.
+    ``lateral_excess_mm`` (how far the chest must leave the +-LATERAL_M corridor at best; 0 when it can stay),
+    ``joint_error_x_speed_limited_max_mm`` / ``subject_error_speed_limited_max_mm`` (the same bounds for a
+    platform within its planning speed limit ``LIMITS.platform_speed_mps``) and ``step_s``.
+    Raises :class:`~tfs_kin.errors.InfeasibleError` if HiGHS fails.
     """
     dt = float(mot.t[1] - mot.t[0])
     if step_s is None:  # 20 ms, coarser for long motions so that an LP has at most ~500 steps
@@ -179,6 +222,7 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
     N = idx.size - 1
     M = plant._mass() + np.diag(plant.armature)
     m_tot, m_a = float(M[0, 0]), float(M[4, 4])
+    m_c = float(M[0, 3] + M[0, 4])  # the horizontal axes' reaction on the platform (both axes of the pair)
     p_ch = plant.channels["platform"]
     Fp = p_ch.force_per_volt_n * max(abs(v) for v in p_ch.saturation_v)
     Ap, Bp = _zoh(m_tot, p_ch.damping_n_s_per_m, h)
@@ -193,12 +237,13 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
     v0 = (geo.station(tor[h0], mot.joint[h0]) - st0) / (h0 * dt)
     cx0, cy0 = geo.chest_xy
 
-    def platform(lp):
+    def platform(lp, va=None, vmax=None):
         px, py = lp.var(N + 1), lp.var(N + 1)
         vx, vy = lp.var(N + 1), lp.var(N + 1)
+        if vmax is not None:
+            _speed_octagon(lp, vx, vy, vmax)
         Fx, Fy = lp.var(N, -Fp, Fp), lp.var(N, -Fp, Fp)
-        _dyn(lp, px, vx, Fx, Ap, Bp)
-        _dyn(lp, py, vy, Fy, Ap, Bp)
+        _platform_dyn(lp, px, vx, py, vy, Fx, Fy, Ap, Bp, None if va is None else _axis_reaction(va, hx, hy, h, m_c))
         for var, val in ((px, st0[0]), (py, st0[1]), (vx, v0[0]), (vy, v0[1])):
             lp.add_eq(np.array([var[0]]), [1.0], [val])
         # lateral chest offset between the wings: |(c - p) . n - cy0| <= LATERAL_M + s (s >= 0 penalised: where
@@ -213,29 +258,42 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
         return px, py, vx, vy
 
     out = {"step_s": h}
+
     # --- subject: standoff error along the laser line ----------------------------------------------------
-    lp = _LP()
-    px, py, _, _ = platform(lp)
-    t = lp.var(1, 0.0)
-    # chest base-x = (c - p) . h ; standoff error = cx0 - chest base-x  (cx0 = laser x - standoff)
-    base = cx0 - (ch[:, 0] * hx + ch[:, 1] * hy)
-    cols = np.stack([px, py, np.full(N + 1, t[0])], axis=1)
-    lp.add_ub(cols, np.stack([hx, hy, -np.ones(N + 1)], axis=1), -base)
-    lp.add_ub(cols, np.stack([-hx, -hy, -np.ones(N + 1)], axis=1), base)
-    x = lp.solve(t, lp.slack)
-    out["subject_error_max_mm"] = float(x[t[0]] * 1e3)
-    out["lateral_excess_mm"] = float(x[lp.slack[0]] * 1e3)
+    def subject(vmax):
+        lp = _LP()
+        px, py, _, _ = platform(lp, vmax=vmax)
+        t = lp.var(1, 0.0)
+        # chest base-x = (c - p) . h ; standoff error = cx0 - chest base-x  (cx0 = laser x - standoff)
+        base = cx0 - (ch[:, 0] * hx + ch[:, 1] * hy)
+        cols = np.stack([px, py, np.full(N + 1, t[0])], axis=1)
+        lp.add_ub(cols, np.stack([hx, hy, -np.ones(N + 1)], axis=1), -base)
+        lp.add_ub(cols, np.stack([-hx, -hy, -np.ones(N + 1)], axis=1), base)
+        x = lp.solve(t, lp.slack)
+        return float(x[t[0]] * 1e3), float(x[lp.slack[0]] * 1e3)
 
     # --- joint, image x: platform + horizontal axis -------------------------------------------------------
-    lp = _LP()
-    px, py, vx, vy = platform(lp)
-    a, va = _horizontal_axis(lp, vx, vy, hx, hy, h, geo.axis_lo[1], geo.axis_hi[1], Fa, m_a, Aa, Ba, st0[4], v0[4])
-    t = lp.var(1, 0.0)
-    e0 = j[:, 0] * hx + j[:, 1] * hy - geo.bc_x0  # e = e0 - p . h - a
-    cols = np.stack([px, py, a, np.full(N + 1, t[0])], axis=1)
-    lp.add_ub(cols, np.stack([-hx, -hy, -np.ones(N + 1), -np.ones(N + 1)], axis=1), -e0)
-    lp.add_ub(cols, np.stack([hx, hy, np.ones(N + 1), -np.ones(N + 1)], axis=1), e0)
-    bx = float(lp.solve(t, lp.slack)[t[0]])
+    def joint_x(vmax):
+        lp = _LP()
+        a, va = lp.var(N + 1, geo.axis_lo[1], geo.axis_hi[1]), lp.var(N + 1)
+        px, py, vx, vy = platform(lp, va, vmax)
+        a, va = _horizontal_axis(lp, vx, vy, hx, hy, h, geo.axis_lo[1], geo.axis_hi[1], Fa, m_a, Aa, Ba, st0[4],
+                                 v0[4], a, va)
+        t = lp.var(1, 0.0)
+        e0 = j[:, 0] * hx + j[:, 1] * hy - geo.bc_x0  # e = e0 - p . h - a
+        cols = np.stack([px, py, a, np.full(N + 1, t[0])], axis=1)
+        lp.add_ub(cols, np.stack([-hx, -hy, -np.ones(N + 1), -np.ones(N + 1)], axis=1), -e0)
+        lp.add_ub(cols, np.stack([hx, hy, np.ones(N + 1), -np.ones(N + 1)], axis=1), e0)
+        return float(lp.solve(t, lp.slack)[t[0]])
+
+    out["subject_error_max_mm"], out["lateral_excess_mm"] = subject(None)
+    bx = joint_x(None)
+    # the same with the platform's planning speed limit (the loop never commands a wheel beyond
+    # LIMITS.drive_speed_mps): the octagon |vx|, |vy| <= v, |vx +- vy| <= sqrt(2) v contains the speed circle,
+    # so these are lower bounds for a platform that keeps to its speed limit
+    v_lim = LIMITS.platform_speed_mps
+    out["subject_error_speed_limited_max_mm"] = subject(v_lim)[0]
+    out["joint_error_x_speed_limited_max_mm"] = joint_x(v_lim) * 1e3
 
     # --- joint, image z: vertical axis ------------------------------------------------------------------
     lz = plant.channels["lz"]

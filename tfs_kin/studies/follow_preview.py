@@ -30,7 +30,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from ..params import LIMITS
-from .follow_bound import _LP, LATERAL_M, _dyn, _horizontal_axis, _zoh, course_heading
+from .follow_bound import _LP, LATERAL_M, _axis_reaction, _dyn, _horizontal_axis, _platform_dyn, _zoh, course_heading
 
 #: weight of the standoff's worst error against the joint's (the image matters most)
 W_S = 0.1
@@ -39,20 +39,27 @@ W_MEAN = 0.2
 W_MEAN_S = 0.02
 #: weight of the mean lateral chest offset (keep the subject on the centreline between the wings)
 W_LAT = 0.05
-#: share of each channel's saturated force the plan may use: the rest is the servos' headroom for feedback
-#: (a plan at the bound's full force leaves none: the drives then saturated 46 % of the synthetic gait)
-PLAN_FORCE_SHARE = 0.8
+#: share of each channel's saturated force the plan may use: the rest is the servos' headroom for feedback.
+#: Measured on the six motions of docs/follow.md ("Results of the fourth pass"): with the axes' reaction in
+#: the plan, 0.9 gave the smallest joint error on five of them (1.0 let the Camargo U-turn run into the
+#: soft-limit interlock; 0.8 was chosen before, when the missing reaction saturated the drives)
+PLAN_FORCE_SHARE = 0.9
+#: the first version's share (``reaction=False``: reproduces its plans)
+FIRST_VERSION_FORCE_SHARE = 0.8
 #: share of the platform speed limit (LIMITS.platform_speed_mps) the plan may use, same reason
 PLAN_SPEED_SHARE = 0.9
 
 
-def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float = 0.0) -> dict:
+def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float = 0.0, reaction: bool = True) -> dict:
     """Optimal reference trajectories for the whole motion ``mot`` (module doc). Returns a dict of arrays on
     the LP grid: ``t`` (s), ``x``, ``y`` (m, world), ``a`` (horizontal axis, m), ``z`` (vertical axis, m) and
     their velocities ``vx``, ``vy``, ``va``, ``vz`` (m/s), plus the planned worst errors ``joint_x_mm``,
     ``joint_z_mm``, ``standoff_mm``.
     ``margin_m``: the axes' planned travel stays this far inside ``geo.axis_lo``/``axis_hi`` (the loop's
-    axis servo keeps its reference there). Raises :class:`~tfs_kin.errors.InfeasibleError` if HiGHS fails."""
+    axis servo keeps its reference there). ``reaction``: the platform's dynamics include the horizontal axes'
+    reaction ``m_c a''`` (the plant has it; False: the one-way coupling of the first version, which planned
+    accelerations of the platform that the axes' swing then cancelled, docs/follow.md).
+    Raises :class:`~tfs_kin.errors.InfeasibleError` if HiGHS fails."""
     dt = float(mot.t[1] - mot.t[0])
     if step_s is None:
         step_s = max(0.02, mot.duration_s / 500.0)
@@ -69,12 +76,13 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
     M = plant._mass() + np.diag(plant.armature)
     m_tot, m_a, m_z = float(M[0, 0]), float(M[4, 4]), float(M[6, 6])
     pc = plant.channels["platform"]
-    Fp = PLAN_FORCE_SHARE * pc.force_per_volt_n * max(abs(v) for v in pc.saturation_v)
+    share = PLAN_FORCE_SHARE if reaction else FIRST_VERSION_FORCE_SHARE
+    Fp = share * pc.force_per_volt_n * max(abs(v) for v in pc.saturation_v)
     vmax = PLAN_SPEED_SHARE * LIMITS.platform_speed_mps
     Ap, Bp = _zoh(m_tot, pc.damping_n_s_per_m, h)
     lxc = plant.channels["lx"]
     Aa, Ba = _zoh(m_a, lxc.damping_n_s_per_m, h)
-    Fa = PLAN_FORCE_SHARE * lxc.force_per_volt_n * max(abs(v) for v in lxc.saturation_v)
+    Fa = share * lxc.force_per_volt_n * max(abs(v) for v in lxc.saturation_v)
     st0 = geo.station(tor[0], mot.joint[0])
     h0 = min(int(round(0.2 / dt)), mot.t.size - 1)
     v0 = (geo.station(tor[h0], mot.joint[h0]) - st0) / (h0 * dt)
@@ -90,8 +98,12 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
             lp.add_ub(np.stack([vx, vy], axis=1), np.tile([sgn, sgn * sv], (N + 1, 1)),
                       np.full(N + 1, math.sqrt(2.0) * vmax))
     Fx, Fy = lp.var(N, -Fp, Fp), lp.var(N, -Fp, Fp)
-    _dyn(lp, px, vx, Fx, Ap, Bp)
-    _dyn(lp, py, vy, Fy, Ap, Bp)
+    a_lo, a_hi = geo.axis_lo[1] + margin_m, geo.axis_hi[1] - margin_m
+    a = va = rx = None
+    if reaction:  # the axis' variables first: the platform's dynamics carry its reaction
+        a, va = lp.var(N + 1, a_lo, a_hi), lp.var(N + 1)
+        rx = _axis_reaction(va, hx, hy, h, float(M[0, 3] + M[0, 4]))  # mass the axis pair moves
+    _platform_dyn(lp, px, vx, py, vy, Fx, Fy, Ap, Bp, rx)
     for var, val in ((px, st0[0]), (py, st0[1]), (vx, v0[0]), (vy, v0[1])):
         lp.add_eq(np.array([var[0]]), [1.0], [val])
     sl = lp.var(1, 0.0)
@@ -100,8 +112,7 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
     lp.add_ub(cols, np.stack([-nx, -ny, -one], axis=1), LATERAL_M - lat0)
     lp.add_ub(cols, np.stack([nx, ny, -one], axis=1), LATERAL_M + lat0)
     # horizontal axis with its reaction to the platform's acceleration along the course
-    a, va = _horizontal_axis(lp, vx, vy, hx, hy, h, geo.axis_lo[1] + margin_m, geo.axis_hi[1] - margin_m, Fa, m_a,
-                             Aa, Ba, st0[4], v0[4])  # fmt: skip
+    a, va = _horizontal_axis(lp, vx, vy, hx, hy, h, a_lo, a_hi, Fa, m_a, Aa, Ba, st0[4], v0[4], a, va)
     # joint error |e0 - p.h - a| <= ej_k <= tj ; standoff error |base + p.h| <= es_k <= ts
     tj, ts = lp.var(1, 0.0), lp.var(1, 0.0)
     ej, es = lp.var(N + 1, 0.0), lp.var(N + 1, 0.0)
@@ -130,7 +141,7 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
     lpz = _LP()
     z = lpz.var(N + 1, geo.axis_lo[3] + margin_m, geo.axis_hi[3] - margin_m)
     vz = lpz.var(N + 1)
-    fz = PLAN_FORCE_SHARE * lzc.force_per_volt_n
+    fz = share * lzc.force_per_volt_n
     Fz = lpz.var(N, fz * lzc.saturation_v[0], fz * lzc.saturation_v[1])
     _dyn(lpz, z, vz, Fz, Az, Bz)
     lpz.add_eq(np.array([z[0]]), [1.0], [st0[6]])
@@ -147,31 +158,22 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
 
 
 def _solve(lp, scalar_w: dict, block_w: list):
-    from scipy.optimize import linprog
-
-    from ..errors import InfeasibleError
-
+    """Minimise the weighted scalars ``{index: weight}`` plus the weighted blocks ``[(indices, weight)]``."""
     c = np.zeros(lp.n)
     for i, wgt in scalar_w.items():
         c[i] = wgt
     for blk, wgt in block_w:
         c[blk] = wgt
-    A_eq, b_eq = lp._mat(lp.eq, lp.n)
-    A_ub, b_ub = lp._mat(lp.ub, lp.n)
-    bounds = np.column_stack([np.concatenate(lp.lo), np.concatenate(lp.hi)])
-    res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
-    if res.status != 0:
-        raise InfeasibleError(f"preview plan: LP not solved ({res.message})")
-    return res.x
+    return lp.minimize(c, "preview plan")
 
 
 class PreviewController:
     """The plan of :func:`preview_plan` as reference tables of the 7 DOFs ``[x, y, yaw, rx, lx, rz, lz]``:
     position, velocity and acceleration on every tick of ``mot.t`` (the loop feeds the acceleration forward)."""
 
-    def __init__(self, mot, plant, geo, margin_m: float = 0.0):
+    def __init__(self, mot, plant, geo, margin_m: float = 0.0, reaction: bool = True):
         self.geo = geo
-        self.lp = pl = preview_plan(mot, plant, geo, margin_m=margin_m)
+        self.lp = pl = preview_plan(mot, plant, geo, margin_m=margin_m, reaction=reaction)
         t = mot.t
         P, V, A = np.empty((t.size, 7)), np.empty((t.size, 7)), np.empty((t.size, 7))
         for i, key in ((0, "x"), (1, "y"), (3, "a"), (5, "z")):
