@@ -41,10 +41,9 @@ def _check_limits(lim, sol, ang, spd):
     acc = np.diff(np.vstack([np.zeros((1, ang.shape[1])), rate]), axis=0) / dt
     assert np.abs(rate).max() <= lim.max_steer_rate * (1 + REL)
     assert np.abs(spd).max() <= lim.max_drive_speed * (1 + REL)
-    over = (np.abs(acc).max(axis=1) > lim.max_steer_accel * (1 + REL)) | (
-        np.abs(np.diff(spd, axis=0)).max(axis=1) > lim.max_drive_accel * dt * (1 + REL)
-    )
-    assert int(over.sum()) <= lim.fallback_ticks
+    assert np.abs(acc).max() <= lim.max_steer_accel * (1 + REL)
+    assert np.abs(np.diff(spd, axis=0)).max() <= lim.max_drive_accel * dt * (1 + REL)
+    assert lim.fallback_ticks == 0
     _, res = sol.forward(ang[1:], spd[1:])
     assert np.all(res <= 1e-9 * np.maximum(np.linalg.norm(spd[1:], axis=1), 1e-300))
 
@@ -74,7 +73,6 @@ def test_ramp_from_rest_starts_after_the_steer_time_and_follows_with_bounded_del
     reqs = _ramp(2500)
     ang, spd, ach = _run(lim, reqs)
     _check_limits(lim, sol, ang, spd)
-    assert lim.fallback_ticks <= 2
     theta = np.abs(sol.inverse(reqs[0]).angles).max()
     steer_ticks = 2.0 * math.sqrt(theta / lim.max_steer_accel) / lim.dt
     first = int(np.argmax(np.any(ach != 0.0, axis=1)))
@@ -115,16 +113,20 @@ def test_achieved_twist_never_exceeds_the_platform_limits():
     wmax, vmax = LIMITS.platform_yaw_rate_rps, LIMITS.platform_speed_mps
     worst_w = worst_v = 0.0
     for pos in (TWO, FOUR):
-        lim = SteeringLimiter(IcrSolver(pos), dt=0.001)
+        sol = IcrSolver(pos)
+        lim = SteeringLimiter(sol, dt=0.001)
+        ang, spd = [lim.states.angles], [lim.states.speeds]
         for _ in range(60):
             req = (rng.uniform(-1.6, 1.6), rng.uniform(-0.6, 0.6), float(rng.choice([-1.0, 1.0, rng.uniform(-3, 3)])))
             about = None if rng.random() < 0.5 else tuple(rng.uniform(-1.0, 1.0, 2))
             for _ in range(int(rng.integers(20, 400))):
-                lim.step(req, about=about)
+                st, _ = lim.step(req, about=about)
+                ang.append(st.angles)
+                spd.append(st.speeds)
                 xi = lim.twist  # of the origin
                 worst_w = max(worst_w, abs(xi[2]))
                 worst_v = max(worst_v, math.hypot(xi[0], xi[1]))
-        assert lim.fallback_ticks <= 0.05 * 60 * 400
+        _check_limits(lim, sol, np.array(ang), np.array(spd))  # and every wheel limit on every tick
     assert worst_w <= wmax * (1 + 1e-12), worst_w
     assert worst_v <= vmax * (1 + 1e-12), worst_v
     # a request beyond the limits is scaled as one (the ICR is kept) and then reached

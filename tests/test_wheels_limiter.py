@@ -205,11 +205,13 @@ def _sequences(rng, sol, count, ticks=(2, 11)):
 
 
 def test_limits_and_consistency_over_1e5_random_sequences():
+    """Every limit on EVERY tick (no tolerated conflict ticks) and one rigid-body twist, over >= 10^5 random
+    command sequences on random 2-4-wheel layouts and the TFS layouts."""
     rng = np.random.default_rng(20261216)
     total_sequences = 0
     ticks = 0
-    fallbacks = 0
-    flagged = 0
+    plan_ticks = 0
+    moving = 0
     worst = {"steer_rate": 0.0, "steer_accel": 0.0, "drive_speed": 0.0, "drive_accel": 0.0, "residual": 0.0}
     runs = 0
     while total_sequences < 100_000:
@@ -227,62 +229,181 @@ def test_limits_and_consistency_over_1e5_random_sequences():
         n = sol.n
         lim = SteeringLimiter(sol, dt=0.001, angles=rng.uniform(-math.pi, math.pi, n))
         count = 1000
-        ang, spd, _, _ = run(lim, _sequences(rng, sol, count))
+
+        def commands(sol=sol, count=count, hold=runs % 2 == 0):
+            # the short commands alone mostly keep the platform re-steering at rest (0.04 % moving ticks): in
+            # every other run a 0.7 s constant command first lets it drive off, so that the following ones hit a
+            # moving platform
+            if hold:
+                yield from [tuple(float(v) for v in rng.uniform(-1.0, 1.0, 3))] * 700
+            yield from _sequences(rng, sol, count)
+
+        ang, spd, _, ach = run(lim, commands())
         total_sequences += count
         ticks += len(ang) - 1
+        moving += int(np.any(ach != 0.0, axis=1).sum())
         ex = excesses(lim, ang, spd)
-        for key in ("steer_rate", "drive_speed"):  # hard: never exceeded
-            worst[key] = max(worst[key], float(ex[key].max()))
+        for key, v in ex.items():
+            worst[key] = max(worst[key], float(v.max()))
         worst["residual"] = max(worst["residual"], float(consistency(sol, ang, spd).max()))
-        over = (ex["steer_accel"] > 1 + REL) | (ex["drive_accel"] > 1 + REL)
-        flagged += int(over.sum())
-        fallbacks += lim.fallback_ticks
-        worst["steer_accel"] = max(worst["steer_accel"], float(ex["steer_accel"][~over].max(initial=0)))
-        worst["drive_accel"] = max(worst["drive_accel"], float(ex["drive_accel"][~over].max(initial=0)))
+        assert lim.fallback_ticks == 0
+        plan_ticks += lim.plan_ticks
     assert total_sequences >= 100_000
-    assert worst["steer_rate"] <= 1 + REL and worst["drive_speed"] <= 1 + REL
+    for key in ("steer_rate", "steer_accel", "drive_speed", "drive_accel"):
+        assert worst[key] <= 1 + REL, (key, worst[key])
     assert worst["residual"] <= 1e-9
-    # acceleration limits: exceeded only on ticks the limiter itself reports as limit conflicts, and rarely
-    assert flagged <= fallbacks
-    assert fallbacks <= 1e-4 * ticks, (fallbacks, ticks)
+    assert plan_ticks > 0  # the committed-continuation path was exercised (and kept every limit)
+    assert moving > 0.1 * ticks, (moving, ticks)
+
+
+def test_limits_over_random_sequences_from_motion():
+    """Short random commands (jumps, reversals, stops, ICRs on and sweeping through a wheel) hitting a MOVING
+    platform: every 40 sequences a 0.7 s constant command lets it drive off first (the short sequences alone
+    mostly keep it re-steering at rest). Every limit on every tick, one rigid-body twist."""
+    rng = np.random.default_rng(99)
+    moving = ticks = 0
+    for pos in (TWO, FOUR, rng.uniform(-1.2, 1.2, (3, 2))):
+        sol = IcrSolver(pos)
+        lim = SteeringLimiter(sol, dt=0.001)
+
+        def commands(sol=sol):
+            for _ in range(20):
+                hold = tuple(float(v) for v in rng.uniform(-1.0, 1.0, 3))
+                yield from [hold] * 700
+                yield from _sequences(rng, sol, 40)
+
+        ang, spd, _, ach = run(lim, commands())
+        ex = excesses(lim, ang, spd)
+        for key, v in ex.items():
+            assert v.max() <= 1 + REL, (key, float(v.max()))
+        assert consistency(sol, ang, spd).max() <= 1e-9
+        assert lim.fallback_ticks == 0
+        moving += int(np.any(ach != 0.0, axis=1).sum())
+        ticks += len(ach)
+    assert moving > 0.5 * ticks  # the commands really act on a moving platform
+
+
+def test_braking_continuation_kernel_keeps_every_limit():
+    """The viability kernel directly: from states met while tracking, the continuation it writes keeps every
+    limit tick by tick (the tests' measures), stays one rigid-body twist and ends at rest or with the steering
+    stopped (from where uniform speed scaling brakes); a candidate that breaks a limit is refused (-1)."""
+    from tfs_kin.wheels import viability
+
+    rng = np.random.default_rng(4)
+    sol = IcrSolver(FOUR)
+    lim = SteeringLimiter(sol, dt=0.001)
+    n = sol.n
+    checked = 0
+    for k, tw in enumerate(_sequences(rng, sol, 120, ticks=(100, 400))):
+        prev = lim.states
+        prev_xi = lim.twist
+        st, _ = lim.step(tw)
+        if k % 53 or not lim.twist.any():
+            continue
+        buf = np.empty((2000, 3 * n + 3))
+        length = viability.check_and_plan(
+            sol.positions[:, 0].copy(), sol.positions[:, 1].copy(), prev.angles, prev.steer_rates, prev.speeds,
+            lim.twist, st.angles, st.speeds, prev_xi, lim._vconsts,
+            buf[:, :n], buf[:, n:2 * n], buf[:, 2 * n:3 * n], buf[:, 3 * n:])
+        if length <= 0:
+            continue
+        checked += 1
+        ang = np.vstack([prev.angles, st.angles, buf[:length, :n]])
+        spd = np.vstack([prev.speeds, st.speeds, buf[:length, 2 * n:3 * n]])
+        # rates before the first row are the previous state's (the tests prepend rate 0 at the start)
+        d = (np.diff(ang, axis=0) + np.pi) % (2 * np.pi) - np.pi
+        rate = np.vstack([prev.steer_rates * lim.dt, d]) / lim.dt
+        acc = np.diff(rate, axis=0) / lim.dt
+        assert np.abs(rate).max() <= lim.max_steer_rate * (1 + REL)
+        assert np.abs(acc).max() <= lim.max_steer_accel * (1 + REL)
+        assert np.abs(spd).max() <= lim.max_drive_speed * (1 + REL)
+        assert np.abs(np.diff(spd, axis=0)).max() <= lim.max_drive_accel * lim.dt * (1 + REL)
+        assert consistency(sol, ang, spd).max() <= 1e-9
+        last = buf[length - 1]
+        assert np.all(last[2 * n:3 * n] == 0.0) or np.all(last[n:2 * n] == 0.0)
+        # the same candidate with one wheel turned too far in one tick is refused
+        bad = st.angles.copy()
+        bad[0] += 1e-3  # 50 x the steer-acceleration band a dt^2
+        assert viability.check_and_plan(
+            sol.positions[:, 0].copy(), sol.positions[:, 1].copy(), prev.angles, prev.steer_rates, prev.speeds,
+            lim.twist, bad, st.speeds, prev_xi, lim._vconsts,
+            buf[:, :n], buf[:, n:2 * n], buf[:, 2 * n:3 * n], buf[:, 3 * n:]) == -1
+    assert checked >= 5
 
 
 def test_long_sequences_at_full_speed():
     """Fewer, longer commands (0.1-1.5 s each at 1 kHz) so the platform reaches full drive speed."""
     rng = np.random.default_rng(11)
-    ticks = fallbacks = 0
+    ticks = plan_ticks = 0
     top_speed = 0.0
     for pos in (TWO, FOUR):
         sol = IcrSolver(pos)
         lim = SteeringLimiter(sol, dt=0.001)
         ang, spd, _, _ = run(lim, _sequences(rng, sol, 60, ticks=(100, 1500)))
         ex = excesses(lim, ang, spd)
-        assert ex["steer_rate"].max() <= 1 + REL and ex["drive_speed"].max() <= 1 + REL
+        for key, v in ex.items():  # every limit on every tick (this test tolerated 2.3 % conflict ticks before)
+            assert v.max() <= 1 + REL, (key, float(v.max()))
         assert consistency(sol, ang, spd).max() <= 1e-9
-        over = (ex["steer_accel"] > 1 + REL) | (ex["drive_accel"] > 1 + REL)
-        assert int(over.sum()) <= lim.fallback_ticks
+        assert lim.fallback_ticks == 0
         ticks += len(ang) - 1
-        fallbacks += lim.fallback_ticks
+        plan_ticks += lim.plan_ticks
         top_speed = max(top_speed, float(np.abs(spd).max()))
     assert top_speed > 0.9 * LIMITS.drive_speed_mps
-    # at full speed, steering needs speed-ratio changes the drive acceleration cannot always follow, and an ICR
-    # passing close to a wheel makes it whip: such conflict ticks (measured 2.2 %) are the documented
-    # limitation of a limiter without look-ahead; they are counted, never hidden
-    assert fallbacks <= 0.03 * ticks, (fallbacks, ticks)
+    # near an ICR on a wheel or when the speed ratios must change faster than the drive acceleration allows, the
+    # new candidate fails the viability check and the committed braking continuation is followed instead: it
+    # is exercised here (measured 5.1 % of the ticks), and it costs progress only, never a limit
+    assert 0 < plan_ticks <= 0.15 * ticks, (plan_ticks, ticks)
 
 
 def test_coarse_ticks_keep_hard_limits():
-    """At 20 ms ticks the same guarantees hold for rate, speed and consistency (accel conflicts are counted)."""
+    """At 20 ms ticks the same guarantees hold: every limit on every tick, one rigid-body twist."""
     rng = np.random.default_rng(7)
     for pos in (TWO, FOUR):
         sol = IcrSolver(pos)
         lim = SteeringLimiter(sol, dt=0.02)
         ang, spd, _, _ = run(lim, _sequences(rng, sol, 600))
         ex = excesses(lim, ang, spd)
-        assert ex["steer_rate"].max() <= 1 + REL and ex["drive_speed"].max() <= 1 + REL
+        for key, v in ex.items():
+            assert v.max() <= 1 + REL, (key, float(v.max()))
         assert consistency(sol, ang, spd).max() <= 1e-9
-        over = (ex["steer_accel"] > 1 + REL) | (ex["drive_accel"] > 1 + REL)
-        assert int(over.sum()) <= lim.fallback_ticks
+        assert lim.fallback_ticks == 0
+
+
+_SCRIPT = """
+import json, math, sys
+import numpy as np
+from tfs_kin.wheels import IcrSolver, SteeringLimiter, kernels
+from tfs_kin.params import GEOMETRY
+sol = IcrSolver(GEOMETRY.miwd_4_xy_m)
+lim = SteeringLimiter(sol, dt=0.001, angles=sol.inverse((0.4, 0.1, 0.2)).angles)
+out = []
+for k in range(400):
+    st, _ = lim.step((0.4, 0.1 + 0.2 * math.sin(3e-3 * k), 0.2 + 0.3 * math.sin(2e-3 * k)))
+    out.append(st.angles.tolist() + st.speeds.tolist())
+print(json.dumps({"jit": hasattr(kernels.moving_core, "signatures"), "cmds": out}))
+"""
+
+
+def test_plain_python_fallback_gives_the_same_commands():
+    """TFS_KIN_NO_JIT=1 (or no numba) runs the kernels as plain Python: same commands as the compiled ones."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    runs = {}
+    for flag in ("1", ""):
+        env = dict(os.environ, TFS_KIN_NO_JIT=flag) if flag else {
+            k: v for k, v in os.environ.items() if k != "TFS_KIN_NO_JIT"}
+        res = subprocess.run([sys.executable, "-c", _SCRIPT], cwd=root, env=env, capture_output=True, text=True,
+                             timeout=300, check=True)
+        runs[flag] = json.loads(res.stdout)
+    assert runs["1"]["jit"] is False and runs[""]["jit"] is True
+    a, b = np.array(runs["1"]["cmds"]), np.array(runs[""]["cmds"])
+    assert np.abs(b[:, 4:]).max() > 0.1  # it moved
+    assert np.allclose(a, b, rtol=0.0, atol=1e-9)
 
 
 # ------------------------------------------------------------------------------------------------ bad input

@@ -4,10 +4,13 @@ See docs/wheels.md for the method and its guarantees. In short, every tick the l
 *realised* twist itself and derives all wheel commands from that one twist, so the commands are consistent with a
 rigid body by construction. The twist is searched on short line segments in twist space (continue the previous
 twist step, then head for the desired twist) for the largest step whose per-wheel steer-angle and drive-speed
-changes are inside the rate and acceleration limits. Wheels are only re-steered freely at standstill.
+changes are inside the rate and acceleration limits. A candidate is accepted only when a braking continuation
+from it (to standstill, or to steering at rest) is verified tick by tick (:mod:`.viability`); otherwise the
+limiter takes the next tick of the continuation committed on an earlier tick, which is feasible by construction.
+So every tick keeps every limit (viability by induction). Wheels are only re-steered freely at standstill.
 
-The per-tick code works on plain floats (no array allocation on the hot path) because the whole-body tracker
-and the follow study call it every 1 kHz tick.
+The hot path (candidate evaluation, step search, viability check) is compiled with numba (:mod:`.kernels`,
+:mod:`.viability`) because the whole-body tracker and the follow study call it every 1 kHz tick.
 """
 
 from __future__ import annotations
@@ -19,37 +22,13 @@ import numpy as np
 from ..errors import InputError
 from ..params import DEG, LIMITS
 from ..validation import finite_scalar
+from . import kernels as _kern
+from . import viability as _via
 from .icr import IcrSolver, WheelStates
 
 _PI = math.pi
 _HALF_PI = 0.5 * math.pi
 _TWO_PI = 2.0 * math.pi
-_INF = float("inf")
-# continuation scales tried (nearest to 1 first) when continuing the previous twist step breaks a limit
-_LAMBDAS = (0.97, 1.03, 0.9, 1.1, 0.75, 1.25, 0.5, 1.5, 0.25, 1.75, 0.0, 2.0)
-
-
-def _profile(e, w0: float, dt: float, wmax: float, amax: float, ff: float = 0.0) -> float:
-    """Next steer rate (rad/s) of a free heading: time-optimal rate/acceleration-limited approach to the heading
-    error ``e`` (rad; ``None``: just brake to rest) of a goal that itself turns at ``ff`` rad/s. The rate is
-    ``ff`` plus the largest relative rate from which the error can still be braked,
-    ``-a dt/2 + sqrt((a dt/2)^2 + 2 a |e|)``, clipped to the rate limit and the acceleration band; the step
-    that reaches the goal lands exactly (returns ``e / dt``)."""
-    acc_dt = amax * dt
-    lo, hi = max(-wmax, w0 - acc_dt), min(wmax, w0 + acc_dt)
-    if e is None:
-        return min(max(0.0, lo), hi)
-    half = 0.5 * acc_dt
-    # ``e`` is the error to the goal at the END of this tick, which already includes the goal's own motion
-    # ``ff dt``: the gap to close relative to the moving goal is ``e - ff dt`` (using ``e`` here would run the
-    # wheel one tick ahead of a turning goal, so it never lands on it)
-    rel = e - ff * dt
-    want = ff + math.copysign(-half + math.sqrt(half * half + 2.0 * amax * abs(rel)), rel)
-    w1 = min(max(want, lo), hi)
-    snap = e / dt
-    if lo <= snap <= hi and (w1 - snap) * rel >= 0.0:
-        return snap
-    return w1
 
 
 def _wrap(a: float) -> float:
@@ -80,9 +59,10 @@ class SteeringLimiter:
         search_iterations: maximum false-position iterations of the step search per tick.
 
     Attributes:
-        fallback_ticks: number of ticks on which no candidate met every limit (see docs: can only happen when a
-            desired twist reverses the steering of a wheel that turns fast at a low drive speed); the command
-            of least normalised excess was used and ``last_excess`` holds that excess (fraction of the limit).
+        plan_ticks: number of ticks on which the committed braking continuation was followed because no new
+            candidate passed the viability check (these ticks keep every limit too).
+        fallback_ticks: ticks on which some limit was exceeded: always 0 (kept for callers of the earlier
+            limiter, which could not always keep the acceleration limits); ``last_excess`` is likewise 0.
     """
 
     def __init__(
@@ -136,6 +116,7 @@ class SteeringLimiter:
         if int(search_iterations) < 1:
             raise InputError("search_iterations must be >= 1")
         self.search_iterations = int(search_iterations)
+        # the tuning constants below are copied into the compiled kernels' constant array here, at construction
         #: fraction of the steer- and drive-acceleration budgets left unused when heading for a new target, so
         #: that continuing this tick's motion next tick stays feasible (its curvature needs some slack)
         self.search_margin = 0.25
@@ -146,8 +127,8 @@ class SteeringLimiter:
         self.envelope_slack = 0.05
         #: opt-in (0 = off): from standstill, roll off along the current headings (and steer on the move) when
         #: they meet at one ICR and every wheel's velocity along them is within this angle (rad) of the desired
-        #: one. Off by default: it removes the start delay of a ramping request, but measured ~0.15 % conflict
-        #: ticks on random command sequences (vs ~0.0002 % without); see docs/wheels.md
+        #: one. Off by default: it removes the start delay of a ramping request, but steering at very low speed
+        #: right after the start is where the viability check most often rejects candidates; see docs/wheels.md
         self.drive_off_angle = finite_scalar(drive_off_angle, "drive_off_angle", nonnegative=True)
         if self.drive_off_angle >= _HALF_PI:
             raise InputError("drive_off_angle must be < pi/2")
@@ -156,18 +137,59 @@ class SteeringLimiter:
         self._inv_acc_dt = 1.0 / (self.max_steer_accel * self.dt)
         self._k_rate = 1.0 / (self.max_steer_rate * self.dt)  # |d beta| * k_rate - 1 = rate excess
         self._k_acc = 1.0 / (self.max_steer_accel * self.dt * self.dt)
-        self._k_speed = 1.0 / self.max_drive_speed
-        self._k_dacc = 1.0 / (self.max_drive_accel * self.dt)
         scale = max(1.0, max(math.hypot(x, y) for x, y in self._xy))
         #: wheel speed (m/s) below which a wheel is treated as stopped (its heading is free)
         self.zero_speed = 1e-12 * self.max_drive_speed * scale
         #: ... or below this fraction of the fastest wheel of the same twist (the wheel is at the ICR)
         self.zero_rel = 1e-11
-        self._consts = (
-            self.dt, self._k_rate, self._k_acc, self._half_acc_dt, 2.0 * self.max_steer_accel, self._inv_acc_dt,
-            self.max_steer_rate, self.max_steer_accel, self.max_drive_speed, self.zero_rel,
-            self.max_drive_accel * self.dt,
-        )
+        #: fraction of each wheel's steer-acceleration budget the braking continuation uses to slow the steering
+        #: (the rest absorbs the curvature of the headings along its direction line)
+        self.brake_fraction = 0.8
+        vc = np.zeros(_via.N_CONSTS)
+        vc[_via.C_DT] = self.dt
+        vc[_via.C_WMAX] = self.max_steer_rate
+        vc[_via.C_AMAX] = self.max_steer_accel
+        vc[_via.C_VMAX] = self.max_drive_speed
+        vc[_via.C_DACC] = self.max_drive_accel * self.dt
+        vc[_via.C_YAW] = self.max_yaw_rate
+        vc[_via.C_VPLAT] = self.max_platform_speed
+        vc[_via.C_ZREL] = self.zero_rel
+        vc[_via.C_ETA] = self.brake_fraction
+        vc[_via.C_LEN] = scale
+        self._vconsts = vc
+        ec = np.zeros(_kern.N_ECONSTS)
+        ec[_kern.E_DT] = self.dt
+        ec[_kern.E_KRATE] = self._k_rate
+        ec[_kern.E_KACC] = self._k_acc
+        ec[_kern.E_HALF] = self._half_acc_dt
+        ec[_kern.E_TWOA] = 2.0 * self.max_steer_accel
+        ec[_kern.E_INVACCDT] = self._inv_acc_dt
+        ec[_kern.E_WMAX] = self.max_steer_rate
+        ec[_kern.E_AMAX] = self.max_steer_accel
+        ec[_kern.E_VMAX] = self.max_drive_speed
+        ec[_kern.E_ZREL] = self.zero_rel
+        ec[_kern.E_DACC] = self.max_drive_accel * self.dt
+        ec[_kern.E_YAW] = self.max_yaw_rate
+        ec[_kern.E_VPLAT] = self.max_platform_speed
+        ec[_kern.E_ZSPEED] = self.zero_speed
+        self._econsts = ec
+        self._prm = np.array([self.envelope_slack, self.search_margin, self.search_tolerance,
+                              float(self.search_iterations), self._sin_h])
+        # every constant of the compiled tick in one array (fewer arguments: each costs ~0.1-0.2 us per call)
+        self._cst = np.concatenate([ec, vc, self._prm])
+        self._out = np.empty(6 * self.n + 14)
+        # state matrix: rows x, y (steer axes, m), headings (rad), signed speeds (m/s), steer rates (rad/s), goal
+        # headings (rad, NaN: none); the kernels read and the Python code indexes the same rows
+        self._st = np.zeros((6, self.n))
+        self._st[0] = solver.positions[:, 0]
+        self._st[1] = solver.positions[:, 1]
+        self._xs = self._st[0]
+        self._ys = self._st[1]
+        # braking at ~brake_fraction of the steer acceleration stops the fastest steering in ~w_max / (eta a dt)
+        # ticks; a continuation longer than twice that is not accepted (conservative)
+        cap = 2 * int(math.ceil(self.max_steer_rate / (self.brake_fraction * self.max_steer_accel * self.dt))) + 16
+        # two continuation buffers (committed, candidate): per tick headings, steer rates, speeds (n each), twist
+        self._plans = [np.empty((cap, 3 * self.n + 3)) for _ in range(2)]
         self.reset(angles)
 
     # ------------------------------------------------------------------ state
@@ -192,7 +214,12 @@ class SteeringLimiter:
         self._rest_goals = None
         self._env_budget = 0.0
         self._last_s = 1.0
+        self._last_target = (0.0, 0.0, 0.0)
+        self._plan = 0  # index of the committed braking continuation in self._plans
+        self._plan_len = 0
+        self._plan_j = 0
         self.fallback_ticks = 0
+        self.plan_ticks = 0
         self.last_excess = 0.0
 
     @property
@@ -225,367 +252,53 @@ class SteeringLimiter:
         heading steps (rad) and the
         scaled signed speeds (m/s).
         """
-        b_old, s_old, w_old, goal = self._b, self._s, self._w, self._goal
-        dt, k_rate, k_acc, half, two_a, inv_acc_dt, wmax, amax, vmax, zero_rel, acc = self._consts
-        if margin:
-            k_acc /= 1.0 - margin
-        xy = self._xy
-        us = []
-        top = 0.0
-        for x, y in xy:
-            ux = vx - wz * y
-            uy = vy + wz * x
-            us.append((ux, uy))
-            m = abs(ux) + abs(uy)
-            if m > top:
-                top = m
-        zero = zero_rel * top
-        g_rate = g_soft = g_env = -_INF
-        k_lo, k_hi = 0.0, _INF
-        k_lo_m, k_hi_m = 0.0, _INF
-        accm = acc * (1.0 - margin)
-        peak = 0.0
-        nb = []
-        ns = []
-        i = 0
-        for ux, uy in us:
-            r = math.hypot(ux, uy)
-            b0 = b_old[i]
-            w0 = w_old[i]
-            g = goal[i]
-            if r <= zero:
-                # a wheel at the ICR has a free heading: steer it towards the heading it will need (either
-                # branch), or brake its steer rate, with the time-optimal limited profile
-                if g is None:
-                    e = None
-                else:
-                    e = math.fmod(g - b0, _PI)
-                    if e > _HALF_PI:
-                        e -= _PI
-                    elif e < -_HALF_PI:
-                        e += _PI
-                d = _profile(e, w0, dt, wmax, amax) * dt
-                sig = 0.0 if r == 0.0 else ux * math.cos(b0 + d) + uy * math.sin(b0 + d)
-            else:
-                d = math.atan2(uy, ux) - b0
-                if d > _PI:
-                    d -= _TWO_PI
-                elif d <= -_PI:
-                    d += _TWO_PI
-                if d > _HALF_PI:
-                    d -= _PI
-                    sig = -r
-                elif d < -_HALF_PI:
-                    d += _PI
-                    sig = -r
-                else:
-                    sig = r
-            e = abs(d) * k_rate
-            if e > g_rate:
-                g_rate = e
-            e = abs(d - w0 * dt) * k_acc
-            if e > g_soft:
-                g_soft = e
-            if g is not None and d != 0.0:
-                # braking envelope: after this step the wheel must still be able to stop on its goal heading
-                rem = math.fmod(g - b0 - d, _PI)
-                if rem > _HALF_PI:
-                    rem -= _PI
-                elif rem < -_HALF_PI:
-                    rem += _PI
-                if rem * d >= 0.0:
-                    e = (abs(d) / dt - half - math.sqrt(half * half + two_a * abs(rem))) * inv_acc_dt
-                    if e > g_env:
-                        g_env = e
-            # scales keeping |k sig - s_old| <= acc and |k sig| <= vmax (and with the reduced budget accm)
-            so = s_old[i]
-            if sig != 0.0:
-                inv = 1.0 / sig
-                if inv < 0.0:
-                    inv = -inv
-                    so = -so
-                    sig = -sig
-                    ns.append(-sig)
-                else:
-                    ns.append(sig)
-                if sig > peak:
-                    peak = sig
-                c = vmax * inv
-                lo = (so - acc) * inv
-                hi = (so + acc) * inv
-                if c < hi:
-                    hi = c
-                lo_m = (so - accm) * inv
-                hi_m = (so + accm) * inv
-                if c < hi_m:
-                    hi_m = c
-            else:
-                ns.append(0.0)
-                a_so = abs(so)
-                lo, hi = (0.0, _INF) if a_so <= acc else (_INF, -_INF)
-                lo_m, hi_m = (0.0, _INF) if a_so <= accm else (_INF, -_INF)
-            if lo > k_lo:
-                k_lo = lo
-            if hi < k_hi:
-                k_hi = hi
-            if lo_m > k_lo_m:
-                k_lo_m = lo_m
-            if hi_m < k_hi_m:
-                k_hi_m = hi_m
-            nb.append(d)
-            i += 1
-        g_rate -= 1.0
-        g_soft -= 1.0
-        if margin and g_rate > -1.0:
-            # steering: keep part of the drive budget for the speed-ratio drift of continuing next tick
-            k_lo, k_hi, acc = k_lo_m, k_hi_m, accm
         tp = self._target_peak
-        want = (tp / peak if peak > 0.0 else 1.0) if tp is not None else 1.0
-        # the realised twist k (vx, vy, wz) never exceeds the platform yaw-rate and speed limits (an upper bound
-        # on k, like the drive speed), so it cannot overshoot a request at those limits
-        k_cap = _INF
-        m = abs(wz)
-        if m > 0.0:
-            k_cap = self.max_yaw_rate / m
-        m = math.hypot(vx, vy)
-        if m * k_cap > self.max_platform_speed:
-            k_cap = self.max_platform_speed / m
-        if k_cap < k_hi:
-            k_hi = k_cap
-        if k_lo <= k_hi:
-            k = want if k_lo <= want <= k_hi else (k_lo if k_lo > want else k_hi)
-            g_drive = -1.0
-        else:
-            k = 0.5 * (k_lo + k_hi) if k_hi > -_INF and k_lo < _INF else 0.0
-            if peak > 0.0 and k * peak > vmax:
-                k = vmax / peak  # the drive speed is never exceeded, only the acceleration in a conflict
-            if k > k_cap:
-                k = k_cap  # ... nor a twist cap
-            if k < 0.0:
-                k = 0.0
-            g_drive = (k_lo - k_hi) * peak / (2.0 * acc) if peak > 0.0 else 1.0
-            g_drive = min(max(g_drive, 1e-12), 1e12)
-        if k * peak <= self.zero_speed and k_lo <= 0.0:
-            k = 0.0  # a twist this small is the standstill (every heading free, all speeds exactly 0)
-        if k == 0.0:
-            nb = self._free_steps(range(len(nb)))
-            g_rate = max(abs(d) for d in nb) * k_rate - 1.0
-            g_soft = max(abs(d - w_old[i] * dt) for i, d in enumerate(nb)) * k_acc - 1.0
-            g_env = -_INF
-            ns = [0.0] * len(nb)
-        elif k != 1.0:
-            ns = [k * v for v in ns]
+        g_rate, g_soft, g_env, g_drive, k, nb, ns = _kern.eval_direction(
+            self._xs, self._ys, self._b_arr, self._s_arr, self._w_arr, self._goal_arr, vx, vy, wz, margin,
+            math.nan if tp is None else tp, self._econsts)
         return g_rate, g_soft, g_env, g_drive, k, nb, ns
 
-    def _resolve_conflict(self, base, ev):
-        """Continuing breaks the steer rate or the steer acceleration, or no drive scale fits every wheel: a
-        genuine conflict between the limits (the drive speeds cannot follow the steering, or the steering must
-        stop faster than it can).
-        Slowing the steering (lambda < 1 on the previous step) trades steer-acceleration excess for drive-
-        acceleration excess; golden-section search on lambda in [0, 1] for the least of the larger one (lambda = 0
-        is the hold, whose only excess is stopping the steer rates)."""
-        xi, dxi = self._xi, self._dxi
+    def _row(k):  # noqa: N805 - property factory for the rows of the state matrix
+        def get(self):
+            return self._st[k]
 
-        def cost(lam):
-            if lam == 0.0:
-                e = self._hold()
-                return max(e[1], 0.0), xi, e
-            c = (xi[0] + lam * dxi[0], xi[1] + lam * dxi[1], xi[2] + lam * dxi[2])
-            e = self._eval(*c)
-            if e[0] > 0.0:
-                return _INF, c, e  # the steer rate is never exceeded
-            return max(e[1], e[3], 0.0), c, e
+        def put(self, value) -> None:
+            self._st[k, :] = value
 
-        best = min((cost(0.0), cost(1.0) if ev[0] <= 0.0 else (_INF, base, ev)), key=lambda r: r[0])
-        if best[0] > 0.0 and max(abs(v) for v in self._s) <= self.max_drive_accel * self.dt:
-            # so slow that one tick can stop every wheel: standstill frees every heading, so the steering can
-            # go on (or brake) within its acceleration while the speeds go to 0
-            zero = (0.0, 0.0, 0.0)
-            e = self._eval(*zero)
-            if e[4] == 0.0 and e[0] <= 0.0 and max(e[1], e[3], 0.0) < best[0]:
-                best = (max(e[1], e[3], 0.0), zero, e)
-        lo, hi = 0.0, 1.0
-        phi = 0.5 * (math.sqrt(5.0) - 1.0)
-        a, b = hi - phi * (hi - lo), lo + phi * (hi - lo)
-        fa, fb = cost(a), cost(b)
-        for _ in range(10):
-            if fa[0] < fb[0]:
-                hi, b, fb = b, a, fa
-                a = hi - phi * (hi - lo)
-                fa = cost(a)
-            else:
-                lo, a, fa = a, b, fb
-                b = lo + phi * (hi - lo)
-                fb = cost(b)
-        for cand in (fa, fb):
-            if cand[0] < best[0]:
-                best = cand
-        return best[1], best[2]
+        return property(get, put)
 
-    def _free_steps(self, wheels):
-        """Heading steps (rad) of free (stopped) wheels: the limited profile towards the goal heading (either
-        branch), or braking the steer rate when there is no goal; 0 for the other wheels."""
-        dt, wmax, amax = self.dt, self.max_steer_rate, self.max_steer_accel
-        out = [0.0] * self.n
-        for i in wheels:
-            g = self._goal[i]
-            e = None
-            if g is not None:
-                e = math.fmod(g - self._b[i], _PI)
-                if e > _HALF_PI:
-                    e -= _PI
-                elif e < -_HALF_PI:
-                    e += _PI
-            out[i] = _profile(e, self._w[i], dt, wmax, amax) * dt
-        return out
+    _b = _b_arr = _row(2)
+    _s = _s_arr = _row(3)
+    _w = _w_arr = _row(4)
+    _goal_arr = _row(5)
+    del _row
 
-    def _hold(self):
-        """The hold candidate: the current twist with the current commands unchanged (headings and speeds), so
-        steer rate, drive speed and drive acceleration hold trivially; only stopping the steer rates can exceed
-        the steer acceleration. Wheels standing still keep steering (their headings are free).
-        Same return layout as :meth:`_eval`."""
-        s = self._s
-        top = max(abs(v) for v in s)
-        nb = self._free_steps([i for i, v in enumerate(s) if abs(v) <= self.zero_rel * top])
-        dt = self.dt
-        ga = max(abs(nb[i] - self._w[i] * dt) for i in range(self.n)) * self._k_acc - 1.0
-        return -1.0, ga, -_INF, -1.0, 1.0, nb, list(s)
+    @property
+    def _goal(self):
+        """Goal headings of the wheels (rad; None: no goal), stored as an array (NaN: None) for the kernels."""
+        return [None if math.isnan(g) else float(g) for g in self._goal_arr]
+
+    @_goal.setter
+    def _goal(self, goals) -> None:
+        self._goal_arr = [math.nan if g is None else g for g in goals]
 
     def _search(self, p, t, budget, p_eval=None):
         """Largest s in [0, 1] such that the direction p + s (t - p) keeps the steer rate and the drive limits and
         steer-acceleration / envelope excesses within ``budget`` (given that p does): false position on the
-        excess, then the best feasible iterate. Returns the realised twist (scaled), heading steps and speeds."""
+        excess, then the best feasible iterate (:func:`kernels.search`). Returns the realised twist (scaled),
+        heading steps and speeds."""
         b_acc, b_env, b_drive = budget
         margin = self.search_margin if budget == (0.0, 0.0, 0.0) else 0.0
-
-        def score(c):
-            gr, ga, ge, gd, k, nb, ns = self._eval(c[0], c[1], c[2], margin)
-            return max(gr, gd - b_drive, ga - b_acc, ge - b_env), k, nb, ns
-
         if p_eval is None:
-            g_p, k, best_b, best_s = score(p)
-        else:
-            gr, ga, ge, gd, k, best_b, best_s = p_eval
-            g_p = max(gr, gd - b_drive, ga - b_acc, ge - b_env)
-        best = (k * p[0], k * p[1], k * p[2])
-        dx, dy, dw = t[0] - p[0], t[1] - p[1], t[2] - p[2]
-        tol = self.search_tolerance
-        lo, g_lo, hi, g_hi = 0.0, g_p, 1.0, None
-        warm = self._last_s  # a tracking tick usually allows about the same step as the previous one
-        if 0.0 < warm < 1.0:
-            c = (p[0] + warm * dx, p[1] + warm * dy, p[2] + warm * dw)
-            g, k, cb, cs = score(c)
-            if g <= 0.0:
-                lo, g_lo, best, best_b, best_s = warm, g, (k * c[0], k * c[1], k * c[2]), cb, cs
-                if g > -tol:
-                    return best, best_b, best_s  # a limit is used to within the tolerance: done
-            else:
-                hi, g_hi = warm, g
-        if g_hi is None:
-            g_t, k, nb, ns = score(t)
-            if g_t <= 0.0:
-                self._last_s = 1.0
-                return (k * t[0], k * t[1], k * t[2]), nb, ns
-            g_hi = g_t
-        side = 0
-        for _ in range(self.search_iterations):
-            if lo > 0.0 and (hi - lo < tol * hi or g_lo > -tol):
-                break  # the largest step is known to this fraction, or a limit is used to within it
-            # Illinois false position, kept away from the bracket ends
-            s = lo + (hi - lo) * (g_lo / (g_lo - g_hi)) if g_hi > g_lo else 0.5 * (lo + hi)
-            s = min(max(s, lo + 0.02 * (hi - lo)), hi - 0.02 * (hi - lo))
-            c = (p[0] + s * dx, p[1] + s * dy, p[2] + s * dw)
-            g, k, cb, cs = score(c)
-            if g <= 0.0:
-                lo, g_lo, best, best_b, best_s = s, g, (k * c[0], k * c[1], k * c[2]), cb, cs
-                if side == -1:
-                    g_hi *= 0.5
-                side = -1
-            else:
-                hi, g_hi = s, g
-                if side == 1:
-                    g_lo *= 0.5
-                side = 1
-        self._last_s = lo
-        return best, best_b, best_s
-
-    def _continuation(self):
-        """Base direction for this tick: the previous twist step continued, ``xi + lambda dxi``, with the scale
-        lambda that keeps every wheel's steer acceleration (and, where it can, its braking envelope).
-
-        Each wheel allows the heading step ``[w dt - a dt^2, w dt + a dt^2]``; with the step of wheel i modelled as
-        ``lambda * slope_i`` this is an interval of lambda, intersected over the wheels. The slopes are refined
-        by secant steps on the exact headings (a few iterations) and the result is checked exactly."""
-        xi, dxi = self._xi, self._dxi
-        if dxi == (0.0, 0.0, 0.0):
-            return xi, self._eval(*xi)
-        c1 = (xi[0] + dxi[0], xi[1] + dxi[1], xi[2] + dxi[2])
-        ev1 = self._eval(*c1)
-        if ev1[0] <= 0.0 and ev1[1] <= 0.0 and ev1[3] <= 0.0 and ev1[2] <= self.envelope_slack:
-            return c1, ev1  # plain continuation (the common case while tracking)
-        dt = self.dt
-        tol = self.max_steer_accel * dt * dt
-        half, two_a = self._half_acc_dt, 2.0 * self.max_steer_accel
-        rate_dt = self.max_steer_rate * dt
-        bands = []
-        for i in range(self.n):
-            want = self._w[i] * dt
-            x_lo, x_hi = want - tol, want + tol  # heading steps allowed this tick
-            g = self._goal[i]
-            if g is not None:
-                rem = math.fmod(g - self._b[i], _PI)
-                if rem > _HALF_PI:
-                    rem -= _PI
-                elif rem < -_HALF_PI:
-                    rem += _PI
-                # braking envelope, evaluated at the remaining angle after the nominal step; it yields to the
-                # acceleration band (decelerate at the limit when it is too late)
-                cap = (half + math.sqrt(half * half + two_a * max(abs(rem) - abs(want), 0.0))) * dt
-                if rem > 0.0:
-                    x_hi = max(min(x_hi, cap), x_lo)
-                elif rem < 0.0:
-                    x_lo = min(max(x_lo, -cap), x_hi)
-            bands.append((max(x_lo, -rate_dt), min(x_hi, rate_dt)))
-        lam = 1.0
-        best, best_key = xi, None
-        prev_lam, prev_nb = 0.0, [0.0] * self.n  # heading steps are 0 at lambda = 0 (no motion)
-        for it in range(6):
-            c = (xi[0] + lam * dxi[0], xi[1] + lam * dxi[1], xi[2] + lam * dxi[2])
-            ev = ev1 if it == 0 else self._eval(*c)
-            gr, ga, ge, gd, _, nb, _ = ev
-            key = (max(gr, gd) > 0.0, max(ga, 0.0), max(ge, 0.0))
-            if best_key is None or key < best_key:
-                best, best_key, best_ev = c, key, ev
-            if key == (False, 0.0, 0.0) or lam == 0.0:
-                break
-            # secant model of each wheel's heading step through the last two evaluations
-            lo, hi = -_INF, _INF
-            for i, d in enumerate(nb):
-                slope = (d - prev_nb[i]) / (lam - prev_lam)
-                if abs(slope) < 1e-15:
-                    continue
-                x_lo, x_hi = bands[i]
-                off = d - slope * lam
-                a, b = (x_lo - off) / slope, (x_hi - off) / slope
-                if a > b:
-                    a, b = b, a
-                if a > lo:
-                    lo = a
-                if b < hi:
-                    hi = b
-            if lo <= hi:
-                m, w = 0.5 * (lo + hi), 0.45 * (hi - lo)
-                new = min(max(1.0, m - w), m + w)
-            elif lo < _INF and hi > -_INF:
-                new = 0.5 * (lo + hi)
-            else:
-                break
-            new = min(max(new, 0.0), 2.0)
-            if new == lam:
-                break
-            prev_lam, prev_nb = lam, nb
-            lam = new
-        return best, best_ev
+            p_eval = self._eval(p[0], p[1], p[2], margin)
+        tp = self._target_peak
+        best, nb, ns, self._last_s = _kern.search(
+            self._xs, self._ys, self._b_arr, self._s_arr, self._w_arr, self._goal_arr,
+            np.array(p, dtype=float), np.array(t, dtype=float), b_acc, b_env, b_drive, margin,
+            math.nan if tp is None else tp, self._econsts, np.array(p_eval[:5], dtype=float),
+            np.asarray(p_eval[5], dtype=float), np.asarray(p_eval[6], dtype=float),
+            self._last_s, self.search_tolerance, self.search_iterations)
+        return (float(best[0]), float(best[1]), float(best[2])), nb, ns
 
     # ------------------------------------------------------------------ tick
     def step(self, twist, about=None):
@@ -625,118 +338,121 @@ class SteeringLimiter:
         vx += wz * cy
         vy -= wz * cx
         # desaturate the target: one scale for all wheels keeps the ICR
-        ud = []
         peak = 0.0
         for x, y in self._xy:
-            ux, uy = vx - wz * y, vy + wz * x
-            ud.append((ux, uy))
-            r = math.hypot(ux, uy)
+            r = math.hypot(vx - wz * y, vy + wz * x)
             if r > peak:
                 peak = r
         if peak > self.max_drive_speed:
             k = self.max_drive_speed / peak
             vx, vy, wz = vx * k, vy * k, wz * k
-            ud = [(a * k, b * k) for a, b in ud]
         target = (vx, vy, wz)
         xi = self._xi
         if xi[0] == 0.0 and xi[1] == 0.0 and xi[2] == 0.0:
+            ud = [(vx - wz * y, vy + wz * x) for x, y in self._xy]
             new = self._rest_step(target, ud)
         else:
-            new = self._moving_step(target, ud)
+            new = self._moving_step(target, None)
+        self._last_target = target
         nx, ny, nw = new
-        states = WheelStates(np.array(self._b), np.array(self._s), None, np.array(self._w))
-        return states, np.array((nx - nw * cy, ny + nw * cx, nw))
+        blk = self._st[2:5].copy()  # the caller's copy of headings, speeds, steer rates
+        return WheelStates(blk[0], blk[1], None, blk[2]), np.array((nx - nw * cy, ny + nw * cx, nw))
 
-    def _commit(self, xi, nb, ns):
-        inv_dt, dt, k_acc = self._inv_dt, self.dt, self._k_acc
+    def _commit(self, xi, nb, ns, p=None) -> bool:
+        """Accept the candidate (twist ``xi``, heading steps ``nb``, speeds ``ns``) only if it keeps every limit on
+        this tick and its braking continuation is verified (:func:`viability.check_and_plan`); that continuation
+        becomes the committed fallback. ``p``: the twist whose headings the wheels have now (default the current
+        twist; at rest the previous target). Returns False (state untouched) when the candidate is rejected."""
         b = self._b
-        w = self._w
-        excess = -_INF
-        k_dacc = self._k_dacc
-        s_old = self._s
-        for i in range(self.n):
-            d = nb[i]
-            e = max(abs(d - w[i] * dt) * k_acc, abs(ns[i] - s_old[i]) * k_dacc) - 1.0
-            if e > excess:
-                excess = e
-            w[i] = d * inv_dt
-            b[i] = _wrap(b[i] + d)
-        if excess > 1e-9:
-            self.fallback_ticks += 1
-            self.last_excess = excess
-        self._s = list(ns)
+        bc = np.array([_wrap(b[i] + nb[i]) for i in range(self.n)])
+        if p is None:
+            p = self._xi
+        other = 1 - self._plan
+        n = self.n
+        buf = self._plans[other]
+        length = _via.check_and_plan(self._xs, self._ys, self._b_arr, self._w_arr, self._s_arr, np.array(xi), bc,
+                                     np.array(ns, dtype=float), np.array(p, dtype=float), self._vconsts,
+                                     buf[:, :n], buf[:, n:2 * n], buf[:, 2 * n:3 * n], buf[:, 3 * n:])
+        if length < 0:
+            return False
+        self._accept(xi, nb, bc, ns, length, other)
+        return True
+
+    def _accept(self, xi, nb, bc, ns, length, plan) -> None:
+        """Make the checked candidate the current state and its continuation (in ``self._plans[plan]``, ``length``
+        ticks) the committed fallback."""
+        self._plan, self._plan_len, self._plan_j = plan, length, 0
+        st = self._st
+        st[4, :] = nb
+        st[4, :] *= self._inv_dt
+        st[2, :] = bc
+        st[3, :] = ns
         old = self._xi
         self._dxi = (xi[0] - old[0], xi[1] - old[1], xi[2] - old[2])
         self._xi = xi
 
-    def _moving_step(self, target, ud):
-        zero = self.zero_speed
-        # stop-to-re-steer: every rolling wheel would have to turn its velocity by more than 90 degrees, i.e. the
-        # cosine between its velocity direction and the desired one is below cos(90 + h) = -sin(h) for all
-        sin_h = self._sin_h
-        best_cos = None
-        goals = []
-        peak = 0.0
-        b_cur, s_cur = self._b, self._s
-        for i, (ux, uy) in enumerate(ud):
-            r = math.hypot(ux, uy)
-            if r > peak:
-                peak = r
-            if r <= zero:
-                goals.append(None)
-                continue
-            goals.append(math.atan2(uy, ux))
-            sv = s_cur[i]
-            if abs(sv) <= zero:
-                continue
-            b = b_cur[i]
-            c = (math.cos(b) * ux + math.sin(b) * uy) / r
-            if sv < 0.0:
-                c = -c
-            if best_cos is None or c > best_cos:
-                best_cos = c
-        if best_cos is None:
-            if target != (0.0, 0.0, 0.0):
-                self._stopping = False
-        elif self._stopping:
-            if best_cos > sin_h:
-                self._stopping = False
-        elif best_cos < -sin_h:
-            self._stopping = True
-        prev_goals = self._goal
-        if self._stopping:
-            t = (0.0, 0.0, 0.0)
-            self._target_peak = 0.0
-            self._goal = [None] * self.n
+    def _plan_next(self):
+        """Twist of the committed continuation's next tick (the current twist once it has run out), or None."""
+        j = self._plan_j
+        if j < self._plan_len:
+            row = self._plans[self._plan][j]
+            n3 = 3 * self.n
+            return (float(row[n3]), float(row[n3 + 1]), float(row[n3 + 2]))
+        return self._xi
+
+    def _follow_plan(self):
+        """The next tick of the committed braking continuation (verified when it was committed); past its end the
+        steering has stopped and the speeds scale down uniformly with fixed headings."""
+        self.plan_ticks += 1
+        j = self._plan_j
+        if j < self._plan_len:
+            n = self.n
+            row = self._plans[self._plan][j]
+            self._b = row[:n]
+            self._w = row[n:2 * n]
+            self._s = row[2 * n:3 * n]
+            xi = (float(row[3 * n]), float(row[3 * n + 1]), float(row[3 * n + 2]))
+            self._plan_j = j + 1
         else:
-            t = target
-            self._target_peak = peak
-            self._goal = goals
-        base, ev = self._continuation()
-        if (ev[0] > 0.0 or ev[3] > 0.0 or ev[1] > 0.0) and t != (0.0, 0.0, 0.0):
-            # continuing (a pure change of scale after a drive-off) cannot keep wheels that turn with their
-            # goals: the target itself may (its headings moved by the goal rates); the braking envelope then
-            # allows a wheel to turn at its goal's rate
-            et = self._eval(*t)
-            if et[0] <= 0.0 and et[1] <= 0.0 and et[3] <= 0.0 and et[4] > 0.0:
-                ff = 0.0
-                for g, q in zip(goals, prev_goals, strict=True):
-                    if g is not None and q is not None:
-                        d = math.fmod(g - q, _PI)
-                        if d > _HALF_PI:
-                            d -= _PI
-                        elif d < -_HALF_PI:
-                            d += _PI
-                        ff = max(ff, abs(d) * self._inv_dt)
-                if et[2] <= max(ff * self._inv_acc_dt - 1.0, 0.0) + self.envelope_slack:
-                    base, ev = t, et
-        if ev[0] > 0.0 or ev[3] > 0.0 or ev[1] > 0.0:
-            base, ev = self._resolve_conflict(base, ev)
-        budget = (max(ev[1], 0.0), max(ev[2], self._env_budget, 0.0), max(ev[3], 0.0))
-        # when no continuation keeps the steer acceleration (budget > 0) this is the least excess found, and the
-        # search then makes as much progress as that excess allows; _commit counts it in fallback_ticks
-        new, nb, ns = self._search(base, t, budget, ev)
-        self._commit(new, nb, ns)
+            top = float(np.max(np.abs(self._s)))
+            f = max(0.0, 1.0 - self.max_drive_accel * self.dt / top) if top > 0.0 else 0.0
+            self._w = 0.0
+            if f == 0.0:
+                self._s = 0.0
+                xi = (0.0, 0.0, 0.0)
+            else:
+                self._s = f * self._s
+                xi = (f * self._xi[0], f * self._xi[1], f * self._xi[2])
+        old = self._xi
+        self._dxi = (xi[0] - old[0], xi[1] - old[1], xi[2] - old[2])
+        self._xi = xi
+        return xi
+
+    def _moving_step(self, target, ud):
+        """One tick in motion (or the first tick of a drive-off): :func:`kernels.moving_core` (stop-to-re-steer
+        decision, base direction, step search, viability check, second candidate from the committed
+        continuation); when no candidate passes, the next tick of the committed braking continuation is taken (at
+        rest: nothing moves, the caller steers at rest)."""
+        other = 1 - self._plan
+        xi0 = self._xi
+        rest = xi0 == (0.0, 0.0, 0.0)
+        tv = np.array((*xi0, *self._dxi, *target, *self._last_target, *self._plan_next()))
+        out = self._out
+        code, stopping, tp, last_s, length = _kern.moving_core(
+            self._st, tv, self._stopping, self._env_budget, self._last_s, self._cst, self._plans[other], out)
+        self._stopping = bool(stopping)
+        self._target_peak = tp
+        self._last_s = last_s
+        if code == 1:  # the kernel has written the new headings, speeds and steer rates into self._st
+            n6 = 6 * self.n
+            new = (float(out[n6 + 3]), float(out[n6 + 4]), float(out[n6 + 5]))
+            self._plan, self._plan_len, self._plan_j = other, length, 0
+            self._dxi = (new[0] - xi0[0], new[1] - xi0[1], new[2] - xi0[2])
+            self._xi = new
+        else:
+            if rest:
+                return self._xi  # at rest: the caller keeps steering at rest
+            new = self._follow_plan()
         if new == (0.0, 0.0, 0.0):
             self._stopping = False
         return new
@@ -785,95 +501,63 @@ class SteeringLimiter:
         new, nb, ns = self._search(p, target, (0.0, 0.0, 0.0), ev)
         if new == (0.0, 0.0, 0.0):
             return None
+        if not self._commit(new, nb, ns, p):
+            return None
         self._rest_goals = None
-        self._commit(new, nb, ns)
         return new
 
     def _rest_step(self, target, ud):
         """At standstill every heading is free (all speeds 0 = zero twist): steer each wheel independently to its
-        target heading with a rate/acceleration-limited profile, then drive off along the target twist."""
-        zero = self.zero_speed
+        target heading with a rate/acceleration-limited profile (:func:`kernels.rest_profile`), then drive off
+        along the target twist (a moving step, checked like every other)."""
         n = self.n
-        b, w = self._b, self._w
+        dt = self.dt
+        goals_arr = np.empty(n)
+        band = (1.0 - self.search_margin) * self.max_steer_accel * dt * dt  # the step search keeps this margin
+        flip, aligned = _kern.rest_goals(self._st, np.array(target), self._flip, self.flip_hysteresis,
+                                         self.zero_speed, dt, self.max_steer_rate, self.max_steer_accel, band,
+                                         goals_arr)
+        self._flip = bool(flip)
         moving_target = target != (0.0, 0.0, 0.0)
-        goals = [None] * n
-        if moving_target:
-            raw = [math.atan2(uy, ux) if math.hypot(ux, uy) > zero else None for ux, uy in ud]
-            # coordinated flip: one branch (as computed, or all + pi) for every wheel, with hysteresis
-            cost = [0.0, 0.0]
-            for i, a in enumerate(raw):
-                if a is None:
-                    continue
-                cost[0] = max(cost[0], abs(_wrap(a - b[i])))
-                cost[1] = max(cost[1], abs(_wrap(a + _PI - b[i])))
-            cur = 1 if self._flip else 0
-            if cost[1 - cur] < cost[cur] - self.flip_hysteresis:
-                cur = 1 - cur
-            self._flip = bool(cur)
-            goals = [None if a is None else _wrap(a + cur * _PI) for a in raw]
-        acc_dt = self.max_steer_accel * self.dt
-        acc_dt2 = acc_dt * self.dt
-        rate_dt = self.max_steer_rate * self.dt
-        if moving_target:
+        prev = self._rest_goals
+        if aligned:
             # drive off when one tick can put every wheel on its goal within the steer limits: the first twist
             # is the target scaled to the largest drive-limited step (the headings do not change along it)
-            aligned = True
-            band = (1.0 - self.search_margin) * acc_dt2  # the step search keeps this margin while steering
-            for i in range(n):
-                if goals[i] is None:
-                    if abs(w[i]) > acc_dt:
-                        aligned = False
-                    continue
-                e = _wrap(goals[i] - b[i])
-                if abs(e) > rate_dt or abs(e - w[i] * self.dt) > band:
-                    aligned = False
-            if aligned:
-                saved = (list(b), list(w))
-                self._goal = goals
-                self._dxi = (0.0, 0.0, 0.0)
-                # the wheels track goals that may turn: the braking envelope (stop on a fixed goal) is relaxed
-                # for this first step by the excess of a wheel turning at its goal's rate (0 for fixed goals)
-                ffmax = 0.0
-                prev = self._rest_goals
-                if prev is not None:
-                    for g, q in zip(goals, prev, strict=True):
-                        if g is not None and q is not None:
-                            ffmax = max(ffmax, abs(_wrap(g - q)) / self.dt)
-                self._env_budget = max(ffmax / (self.max_steer_accel * self.dt) - 1.0, 0.0)
-                try:
-                    new = self._moving_step(target, ud)
-                finally:
-                    self._env_budget = 0.0
-                if new != (0.0, 0.0, 0.0):
-                    self._rest_goals = None
-                    return new
-                # no drive-limited step was found after all: undo and keep steering at rest (the profiles keep
-                # their goal-rate feed-forward, so they do not hunt)
-                self._b, self._w = saved
-                b, w = self._b, self._w
-                self._stopping = False
-                self._s = [0.0] * n
-            if self.drive_off_angle > 0.0 and max(abs(v) for v in w) <= acc_dt:
-                # the wheels are not steering: if their current headings already agree on a rigid twist that
-                # heads the right way, roll off along it at once and steer on the move (no standstill wait)
-                new = self._drive_off(target, ud, goals)
-                if new is not None:
-                    return new
+            saved = self._st[2:5].copy()
+            self._goal_arr = goals_arr
+            self._dxi = (0.0, 0.0, 0.0)
+            # the wheels track goals that may turn: the braking envelope (stop on a fixed goal) is relaxed for
+            # this first step by the excess of a wheel turning at its goal's rate (0 for fixed goals)
+            ffmax = 0.0
+            if prev is not None:
+                for g, q in zip(goals_arr, prev, strict=True):
+                    if not (math.isnan(g) or math.isnan(q)):
+                        ffmax = max(ffmax, abs(_wrap(float(g - q))) / dt)
+            self._env_budget = max(ffmax / (self.max_steer_accel * dt) - 1.0, 0.0)
+            try:
+                new = self._moving_step(target, ud)
+            finally:
+                self._env_budget = 0.0
+            if new != (0.0, 0.0, 0.0):
+                self._rest_goals = None
+                return new
+            # no drive-limited step was found after all: undo and keep steering at rest (the profiles keep their
+            # goal-rate feed-forward, so they do not hunt)
+            self._st[2:5] = saved
+            self._stopping = False
+            self._s = 0.0
+        if moving_target and self.drive_off_angle > 0.0 and float(np.max(np.abs(self._w))) <= (
+                self.max_steer_accel * dt):
+            # the wheels are not steering: if their current headings already agree on a rigid twist that heads
+            # the right way, roll off along it at once and steer on the move (no standstill wait)
+            goals = [None if math.isnan(g) else float(g) for g in goals_arr]
+            new = self._drive_off(target, ud, goals)
+            if new is not None:
+                return new
         # per-wheel steering profile (speeds stay 0, so the platform twist stays exactly 0)
-        dt = self.dt
-        wmax, amax = self.max_steer_rate, self.max_steer_accel
-        prev = self._rest_goals
-        for i in range(n):
-            e = None if goals[i] is None else _wrap(goals[i] - b[i])
-            ff = 0.0
-            if e is not None and prev is not None and prev[i] is not None:
-                ff = _wrap(goals[i] - prev[i]) / dt
-                if abs(ff) > wmax:
-                    ff = 0.0  # the goal jumped (new target or flip): no feed-forward
-            w1 = _profile(e, w[i], dt, wmax, amax, ff)
-            w[i] = w1
-            b[i] = goals[i] if (e is not None and w1 == e / dt) else _wrap(b[i] + w1 * dt)
-        self._rest_goals = goals
-        self._s = [0.0] * n
+        _kern.rest_profile(self._st, goals_arr, goals_arr if prev is None else prev, prev is not None, dt,
+                           self.max_steer_rate, self.max_steer_accel)
+        self._rest_goals = goals_arr
+        self._s = 0.0
         self._dxi = (0.0, 0.0, 0.0)
         return self._xi
