@@ -5,8 +5,8 @@ it is dominated by its ~1 us of Python call overhead; written as a few dozen suc
 (see docs/wholebody.md, "Performance"). Here the same arithmetic runs in three :func:`numba.njit` kernels
 (cached on disk) over preallocated arrays:
 
-* :func:`assemble` -- input finiteness, closed-form kinematics of the planar + prismatic chain (checked against
-  Pinocchio at construction and in the tests to 1e-12), the task rows (same equations as
+* :func:`assemble` -- input finiteness and range, closed-form kinematics of the planar + prismatic chain
+  (checked against Pinocchio at construction and in the tests to 1e-12), the task rows (same equations as
   :mod:`tfs_kin.wholebody.tasks`), the reduced Hessian and gradient, the axis and platform boxes (same
   equations as :mod:`tfs_kin.wholebody.constraints`), the drift relaxation, the right-hand side of the
   wheel-acceleration rows, and the *unconstrained shortcut*: the minimiser ``z = -H^{-1} g`` (5x5 Cholesky,
@@ -86,8 +86,11 @@ S_U, S_Z, S_DX, S_DZ, S_EX, S_EZ, S_X, S_Y, S_C, S_S, S_YAW = 0, 7, 12, 13, 14, 
 S_TORSO = 21  # (3,) the torso input of the tick
 S_SIZE = 24
 
+#: sane magnitude of every input entry (SI: m, rad, m/s, rad/s); NaN, inf and beyond it -> BAD_VALUE
+MAX_INPUT_ABS = 1e6
+
 # ---- return codes of assemble ----------------------------------------------------------------------------
-BAD_VALUE = -1  # NaN/inf in q or the inputs
+BAD_VALUE = -1  # NaN/inf in q or the inputs, or an entry beyond MAX_INPUT_ABS
 BAD_ROTATION = -2  # planar (cos, sin) not unit length
 RELAXED = 1  # the drift correction was limited by the axis limits
 CONFLICT = 2  # hard limits conflict: brake
@@ -218,14 +221,15 @@ def assemble(q, jt, tor, jv, tv, P, I, W):
     """
     m = I[I_M]
     st = w_state(m)
-    # --- input checks (same test as the reference: the sum, so overflow counts as infinite) --------------
-    acc = 0.0
+    # --- input checks (same test as the reference: every entry finite and within MAX_INPUT_ABS) -----------
     for i in range(3):
-        acc += jt[i] + tor[i] + jv[i] + tv[i]
+        if not (abs(jt[i]) <= MAX_INPUT_ABS and abs(tor[i]) <= MAX_INPUT_ABS):
+            return BAD_VALUE
+        if not (abs(jv[i]) <= MAX_INPUT_ABS and abs(tv[i]) <= MAX_INPUT_ABS):
+            return BAD_VALUE
     for i in range(q.shape[0]):
-        acc += q[i] * q[i]
-    if not math.isfinite(acc):
-        return BAD_VALUE
+        if not abs(q[i]) <= MAX_INPUT_ABS:
+            return BAD_VALUE
     r = I[I_ROOT_Q]
     c, s = q[r + 2], q[r + 3]
     if abs(c * c + s * s - 1.0) > 1e-6:

@@ -69,26 +69,43 @@ class TargetPredictor:
                 p[self.angular] = prev[self.angular] + np.remainder(
                     p[self.angular] - prev[self.angular] + math.pi, 2.0 * math.pi
                 ) - math.pi
+        # fit on copies first: a sample whose fit overflows float64 is rejected and leaves the state unchanged
         k = self._n % self.window
-        self._t[k] = t
-        self._p[k] = p
-        self._n += 1
-        m = self.n_samples
-        ts, ps = self._t[:m], self._p[:m]
-        self._mean_t = float(ts.mean())
-        self._mean_p = ps.mean(axis=0)
-        dt = ts - self._mean_t
-        den = float(dt @ dt)
-        self._vel = (dt @ (ps - self._mean_p)) / den if den > 0.0 else np.zeros(self.dim)
+        t_buf, p_buf = self._t.copy(), self._p.copy()
+        t_buf[k] = t
+        p_buf[k] = p
+        m = min(self._n + 1, self.window)
+        ts, ps = t_buf[:m], p_buf[:m]
+        with np.errstate(over="ignore", invalid="ignore"):
+            mean_t = float(ts.mean())
+            mean_p = ps.mean(axis=0)
+            dt = ts - mean_t
+            den = float(dt @ dt)
+            vel = (dt @ (ps - mean_p)) / den if den > 0.0 else np.zeros(self.dim)
+        finite = math.isfinite(mean_t) and math.isfinite(den)
+        if not (finite and np.all(np.isfinite(mean_p)) and np.all(np.isfinite(vel))):
+            raise InputError(
+                f"TargetPredictor.update: the sample {p.tolist()} at t = {t} s makes the constant-velocity fit "
+                "overflow (values or rates beyond float64); sample rejected"
+            )
+        self._t, self._p, self._n = t_buf, p_buf, self._n + 1
+        self._mean_t, self._mean_p, self._vel = mean_t, mean_p, vel
 
     def predict(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(position (dim,), velocity (dim,)) at time ``t`` (s) from the fitted line (see module doc)."""
+        """(position (dim,), velocity (dim,)) at time ``t`` (s) from the fitted line (see module doc).
+
+        InputError before the first sample, for a non-finite ``t``, or when the line evaluated at ``t``
+        overflows float64 (never a non-finite prediction)."""
         if self._n == 0:
             raise InputError("TargetPredictor: predict() before the first sample")
-        if not math.isfinite(t):
-            raise InputError(f"TargetPredictor.predict: time must be finite, got {t}")
+        t = finite_scalar(t, "TargetPredictor.predict: time")
         horizon = t - self.last_time
+        vel = self._vel.copy()
         if horizon > self.max_extrapolation_s:
-            t_hold = self.last_time + self.max_extrapolation_s
-            return self._mean_p + self._vel * (t_hold - self._mean_t), np.zeros(self.dim)
-        return self._mean_p + self._vel * (t - self._mean_t), self._vel.copy()
+            t = self.last_time + self.max_extrapolation_s
+            vel = np.zeros(self.dim)
+        with np.errstate(over="ignore", invalid="ignore"):
+            pos = self._mean_p + self._vel * (t - self._mean_t)
+        if not np.all(np.isfinite(pos)):
+            raise InputError(f"TargetPredictor.predict: the prediction at t = {t} s overflows float64")
+        return pos, vel

@@ -19,6 +19,8 @@ objects or without numba.
 from __future__ import annotations
 
 import math
+import numbers
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +28,7 @@ import pinocchio as pin
 
 from ..errors import InputError, ModelError
 from ..params import GEOMETRY, LIMITS, WHEEL, AxisLimits
-from ..validation import finite_scalar
+from ..validation import finite_array, finite_scalar
 from . import kernels as K
 from .constraints import Alignment, AxisBoxLimits, PlatformLimits, Steering
 from .context import TickContext
@@ -68,24 +70,98 @@ _STRIDE = (8,)
 
 
 def _floats3(value) -> tuple[float, float, float]:
-    """Three plain floats from a sequence or array of 3 numbers (ValueError/TypeError otherwise)."""
+    """Three plain floats from a sequence or array of 3 real numbers (ValueError/TypeError otherwise: ``None``,
+    a scalar, a wrong length, a string or a complex number -- never silently cast to its real part)."""
     if type(value) is _ndarray:
         value = value.tolist()
     a, b, c = value
+    if isinstance(a, complex) or isinstance(b, complex) or isinstance(c, complex):
+        raise TypeError("complex")
     return (float(a), float(b), float(c))
 
 
 def _vec3(value, buf: np.ndarray) -> np.ndarray:
     """``value`` itself when it is a contiguous float64 (3,) array (what the kernels take), else ``buf`` filled
-    with its three numbers through :func:`_floats3` (a scalar, a wrong length or a non-number raises
-    TypeError/ValueError). ``None`` gives zeros."""
+    with its three numbers through :func:`_floats3` (TypeError/ValueError when it is not 3 real numbers,
+    ``None`` included: the caller maps the optional velocities' None to zeros itself)."""
     if type(value) is _ndarray and value.dtype is _F64_DTYPE and value.shape == _SHAPE3 and value.strides == _STRIDE:
         return value
-    if value is None:
-        buf[:] = 0.0
-    else:
-        buf[0], buf[1], buf[2] = _floats3(value)
+    buf[0], buf[1], buf[2] = _floats3(value)
     return buf
+
+
+def _as_q(q, nq: int) -> np.ndarray:
+    """``q`` as a contiguous float64 (nq,) array; InputError for a wrong shape, non-numbers or complex values."""
+    if not (type(q) is _ndarray and q.dtype is _F64_DTYPE and q.flags.c_contiguous):
+        if np.iscomplexobj(q):
+            raise InputError(f"WholeBodyTracker.step: q must be real numbers, got {np.asarray(q).dtype} values")
+        try:
+            q = np.ascontiguousarray(q, dtype=_f64)
+        except (TypeError, ValueError):
+            raise InputError(f"WholeBodyTracker.step: q must be {nq} numbers, got {q!r}") from None
+    if q.shape != (nq,):
+        raise InputError(f"WholeBodyTracker.step: q must have shape ({nq},), got {q.shape}")
+    return q
+
+
+def _value_error(q, named) -> InputError:
+    """The InputError of inputs that are not finite or beyond :data:`MAX_INPUT_ABS` (one message for both
+    paths): ``named`` = [(name, 3 floats), ...]."""
+    bad_nan = [n for n, val in named if not all(map(math.isfinite, val))]
+    q_finite = bool(np.all(np.isfinite(q)))
+    if bad_nan or not q_finite:
+        return InputError(f"WholeBodyTracker.step: NaN or infinite values in {', '.join(bad_nan or ['q'])}")
+    big = [n for n, val in named if not all(map(_in_range, val))]
+    if not float(np.max(np.abs(q))) <= MAX_INPUT_ABS:
+        big.append("q")
+    return InputError(
+        f"WholeBodyTracker.step: {', '.join(big)} out of range (|value| > {MAX_INPUT_ABS:g} in SI units: "
+        "a units or sensor error)"
+    )
+
+
+#: sane range of the time step (s): below it the braking curves lose their meaning in float64 (a dt of 1e-200
+#: underflows a dt^2), above it a "tick" is no longer a control period
+DT_RANGE_S = (1e-5, 1.0)
+#: sane magnitude of every position, angle and velocity input (SI): beyond it an input is a units or sensor
+#: error, and sums and squares of such values overflow float64 (InputError "out of range")
+MAX_INPUT_ABS = K.MAX_INPUT_ABS
+
+
+def _in_range(x: float) -> bool:
+    """-MAX_INPUT_ABS <= x <= MAX_INPUT_ABS (False for NaN)."""
+    return -MAX_INPUT_ABS <= x <= MAX_INPUT_ABS
+
+
+def _check_dt(dt) -> float:
+    """The control period as a float: a real number (not a bool, not a string), finite, in :data:`DT_RANGE_S`."""
+    if isinstance(dt, bool) or not isinstance(dt, numbers.Real):
+        raise InputError(f"dt: expected a real number of seconds, got {dt!r}")
+    x = float(dt)
+    lo, hi = DT_RANGE_S
+    if not (math.isfinite(x) and lo <= x <= hi):
+        raise InputError(f"dt: must be a finite period in [{lo:g}, {hi:g}] s, got {dt!r}")
+    return x
+
+
+def _travel_overrides(travel_m) -> list[tuple[float | None, float | None]]:
+    """Per-axis (lo, hi) overrides (rx, lx, rz, lz; None = keep) from ``travel_m`` = {axis: (lo, hi)} or None."""
+    names = ("rx", "lx", "rz", "lz")
+    out: list[tuple[float | None, float | None]] = [(None, None)] * 4
+    if travel_m is None:
+        return out
+    if not isinstance(travel_m, Mapping):
+        raise InputError(f"travel_m: expected a dict {{axis: (lo, hi)}} in m, got {travel_m!r}")
+    for key, pair in travel_m.items():
+        if key not in names:
+            raise InputError(f"travel_m: unknown axis {key!r}; axes: {', '.join(names)}")
+        if isinstance(pair, (str, bytes)) or not isinstance(pair, (Sequence, np.ndarray)) or len(pair) != 2:
+            raise InputError(f"travel_m[{key!r}]: expected a (lo, hi) pair in m, got {pair!r}")
+        out[names.index(key)] = (
+            finite_scalar(pair[0], f"travel_m[{key}] lower"),
+            finite_scalar(pair[1], f"travel_m[{key}] upper"),
+        )
+    return out
 
 
 def _channel_terms(channel) -> dict:
@@ -110,17 +186,20 @@ class WholeBodyTracker:
     tfs : tfs_kin.robots.Robot
         TFS model from :func:`tfs_kin.load_tfs`.
     dt : float
-        Control period, s (1 kHz default).
+        Control period, s (1 kHz default): a real number (not a bool or a string) in :data:`DT_RANGE_S`
+        ([1e-5, 1] s), else InputError.
     solver : str
         ``"daqp"`` (default: measured fastest, exact active set), ``"kkt"``, ``"osqp"`` (persistent instance)
         or ``"qpsolvers:<name>"``; see :mod:`tfs_kin.wholebody.solvers`.
     beam, platform, posture, smoothness : task objects or None
         Override the default tasks (see :mod:`tfs_kin.wholebody.tasks`).
     limits : tfs_kin.params.AxisLimits
-        Speed/acceleration figures (defaults: ``params.LIMITS``). Axis travel is the model's joint range shrunk
-        by ``limits.soft_limit_margin_m`` at each end.
+        Speed/acceleration figures (defaults: ``params.LIMITS``; anything else: InputError). Axis travel is
+        the model's joint range shrunk by ``limits.soft_limit_margin_m`` at each end.
     travel_m : dict or None
-        Optional per-axis travel override ``{"rx": (lo, hi), ...}`` (m); InputError when limits conflict.
+        Optional per-axis travel override ``{"rx": (lo, hi), ...}`` (m), inside the model's joint range (the
+        hard limits; the soft margin may be used up). InputError for anything else: not a dict, an unknown
+        axis, not a (lo, hi) pair, beyond the joint range, lower >= upper, pair travels that do not overlap.
     steering : bool or "auto"
         Pass the platform twist through ``tfs_kin.wheels.SteeringLimiter`` (True, default: required, ModelError
         when the wheels module is missing; "auto": only when it is importable; False: platform-only
@@ -160,7 +239,7 @@ class WholeBodyTracker:
         standoff_m: float = GEOMETRY.nominal_standoff_m,
         drive_channel=None,
     ):
-        self.dt = finite_scalar(dt, "dt", positive=True)
+        self.dt = _check_dt(dt)
         if getattr(tfs, "kind", None) != "tfs" or not hasattr(tfs, "model"):
             raise ModelError(f"WholeBodyTracker: expected a TFS Robot from tfs_kin.load_tfs(), got {tfs!r}")
         self.robot = tfs
@@ -181,19 +260,24 @@ class WholeBodyTracker:
         self._det_offset = np.array([det[0] - q0[lay.axis_q[1]], det[2] - q0[lay.axis_q[3]]])
 
         # --- limits -----------------------------------------------------------------------------------
+        if not isinstance(limits, AxisLimits):
+            raise InputError(f"limits must be a tfs_kin.params.AxisLimits (e.g. params.LIMITS), got {limits!r}")
         lo = self.model.lowerPositionLimit[lay.axis_q].astype(float)
         hi = self.model.upperPositionLimit[lay.axis_q].astype(float)
         self.hard_travel_m = (lo.copy(), hi.copy())
-        lo = lo + limits.soft_limit_margin_m
-        hi = hi - limits.soft_limit_margin_m
-        if travel_m:
-            names = ("rx", "lx", "rz", "lz")
-            for key, (a, b) in travel_m.items():
-                if key not in names:
-                    raise InputError(f"travel_m: unknown axis {key!r}; axes: {', '.join(names)}")
-                i = names.index(key)
-                lo[i] = finite_scalar(a, f"travel_m[{key}] lower")
-                hi[i] = finite_scalar(b, f"travel_m[{key}] upper")
+        margin = finite_scalar(limits.soft_limit_margin_m, "limits.soft_limit_margin_m", nonnegative=True)
+        lo = lo + margin
+        hi = hi - margin
+        for i, (a, b) in enumerate(_travel_overrides(travel_m)):
+            lo[i] = lo[i] if a is None else a
+            hi[i] = hi[i] if b is None else b
+        hard_lo, hard_hi = self.hard_travel_m
+        for i, name in enumerate(("rx", "lx", "rz", "lz")):
+            if not hard_lo[i] <= lo[i] < hi[i] <= hard_hi[i] and lo[i] < hi[i]:
+                raise InputError(
+                    f"travel_m[{name!r}] = ({lo[i]}, {hi[i]}) m exceeds the model's joint range "
+                    f"[{hard_lo[i]}, {hard_hi[i]}] m: the travel must lie inside the hard limits"
+                )
         vmax = self.model.velocityLimit[lay.axis_v].astype(float)
         speed = np.minimum(vmax, [limits.horizontal_speed_mps] * 2 + [limits.vertical_speed_mps] * 2)
         accel = np.array([limits.horizontal_accel_mps2] * 2 + [limits.vertical_accel_mps2] * 2)
@@ -209,6 +293,7 @@ class WholeBodyTracker:
             **_channel_terms(drive_channel),
         )
         self.limits = limits
+        self._wheel_xy = [(float(a), float(b)) for a, b in self.platform_limits.wheel_xy]
         self.alignment = Alignment(self.dt)
 
         # --- tasks --------------------------------------------------------------------------------------
@@ -401,18 +486,24 @@ class WholeBodyTracker:
     def reset(self, velocity=None, q=None) -> None:
         """Forget the previous command. ``velocity``: the present motion, either the decision u (7,) or a model
         velocity (nv,) (platform twist in the base frame + axis rates); default at rest. ``q``: when given, the
-        wheel limiter restarts at rest with the steer angles of this configuration."""
+        wheel limiter restarts at rest with the steer angles of this configuration.
+
+        The velocity must lie within every velocity limit the tracker enforces (the axis speeds, the platform
+        speed ``hypot(vx, vy)``, yaw rate and MIWD drive speeds, 1e-9 relative tolerance), else InputError:
+        from a state beyond them no command could be both within the speed limits and within the acceleration
+        limits of that state."""
         u = np.zeros(NU)
         if velocity is not None:
-            vel = np.asarray(velocity, dtype=float)
+            if np.iscomplexobj(velocity):
+                raise InputError("reset: velocity must be real numbers")
+            vel = finite_array(velocity, "reset: velocity")
             if vel.shape == (self.layout.nv,):
                 u = vel[self.layout.u_cols]
             elif vel.shape == (NU,):
                 u = vel.copy()
             else:
                 raise InputError(f"reset: velocity must have shape ({NU},) or ({self.layout.nv},), got {vel.shape}")
-            if not np.all(np.isfinite(u)):
-                raise InputError("reset: velocity contains NaN or inf")
+            self._check_within_speed_limits(u)
         self._u[:] = u
         self._ctx.u_prev = [float(x) for x in u]
         if q is not None and self.steering is not None:
@@ -420,13 +511,35 @@ class WholeBodyTracker:
             sq = self.layout.steer_q
             self.steering.limiter.reset(np.arctan2(qa[sq + 1], qa[sq]))
 
+    def _check_within_speed_limits(self, u) -> None:
+        """InputError naming the first velocity limit the decision ``u`` (7,) exceeds (1e-9 relative)."""
+        tol = 1.0 + 1e-9
+        al, pl = self.axis_limits, self.platform_limits
+        for i, name in enumerate(("rx", "lx", "rz", "lz")):
+            if abs(u[3 + i]) > al._v[i] * tol:
+                raise InputError(f"reset: {name} velocity {u[3 + i]} m/s beyond its speed limit {al._v[i]} m/s")
+        if math.hypot(u[0], u[1]) > pl.speed_mps * tol:
+            raise InputError(
+                f"reset: platform speed {math.hypot(u[0], u[1])} m/s beyond its limit {pl.speed_mps} m/s"
+            )
+        if abs(u[2]) > pl.yaw_rate_rps * tol:
+            raise InputError(f"reset: platform yaw rate {u[2]} rad/s beyond its limit {pl.yaw_rate_rps} rad/s")
+        vx, vy, wz = float(u[0]), float(u[1]), float(u[2])
+        wheel = max(math.hypot(vx - wz * wy, vy + wz * wx) for wx, wy in self._wheel_xy)  # |M_i t|
+        if wheel > pl.drive_speed_mps * tol:
+            raise InputError(f"reset: the twist drives a MIWD at {wheel} m/s, beyond {pl.drive_speed_mps} m/s")
+
     def nominal_torso(self, q) -> tuple[float, float, float]:
         """Torso pose (x, y, yaw) in the world that configuration ``q`` is on station for (m, m, rad).
 
         The torso point lies ``standoff_m`` along the laser line from the laser origin; its yaw is the platform's.
+        InputError when the planar joint's (cos, sin) is not of unit length (same test as :meth:`step`).
         """
         q = self.robot.check_q(q)
         r = self.layout.root_q
+        c, s = float(q[r + 2]), float(q[r + 3])
+        if abs(c * c + s * s - 1.0) > 1e-6:
+            raise InputError(f"nominal_torso: planar joint (cos, sin) not unit length ({c}, {s})")
         return self.platform.torso_for(float(q[r]), float(q[r + 1]), math.atan2(q[r + 3], q[r + 2]))
 
     @property
@@ -465,17 +578,14 @@ class WholeBodyTracker:
         time; ``joint_velocity`` (m/s) and ``torso_velocity`` (m/s, m/s, rad/s) are their world-frame rates, used
         as feed-forward (None: 0). The returned v holds the platform twist in the base frame (the planar joint's
         convention), the axis rates, and the steer/drive rates of the wheel commands in :attr:`last_wheels`.
-        Alignment equalities and every limit hold; see :attr:`status` for fallbacks. InputError on bad input.
+        Alignment equalities and every limit hold; see :attr:`status` for fallbacks. InputError on bad input:
+        ``joint_target``/``torso`` not 3 real numbers (``None`` included), ``q`` of the wrong shape or complex,
+        NaN/inf, an entry beyond :data:`MAX_INPUT_ABS` (1e6 SI units: "out of range"), a non-unit (cos, sin).
         """
         if not self.fast_path:
             return self._step_reference(q, joint_target, torso, joint_velocity, torso_velocity)
-        # --- inputs (validated here once; finiteness and the unit (cos, sin) inside the kernel) -------------
-        try:
-            q = np.ascontiguousarray(q, dtype=_f64)
-        except (TypeError, ValueError):
-            raise InputError(f"WholeBodyTracker.step: q must be {self.layout.nq} numbers, got {q!r}") from None
-        if q.shape != self._q_shape:
-            raise InputError(f"WholeBodyTracker.step: q must have shape ({self.layout.nq},), got {q.shape}")
+        # --- inputs (validated here once; range and the unit (cos, sin) inside the kernel) -----------------
+        q = _as_q(q, self.layout.nq)
         # float64 (3,) arrays go to the kernel as they are (the common case); anything else is copied
         jt, tor, jv, tv = joint_target, torso, joint_velocity, torso_velocity
         arr, f64, s3, s8 = _ndarray, _F64_DTYPE, _SHAPE3, _STRIDE
@@ -484,9 +594,13 @@ class WholeBodyTracker:
                 jt = _vec3(jt, self._in_buf[0])
             if not (type(tor) is arr and tor.dtype is f64 and tor.shape == s3 and tor.strides == s8):
                 tor = _vec3(tor, self._in_buf[1])
-            if not (type(jv) is arr and jv.dtype is f64 and jv.shape == s3 and jv.strides == s8):
+            if jv is None:
+                jv = self._zero3
+            elif not (type(jv) is arr and jv.dtype is f64 and jv.shape == s3 and jv.strides == s8):
                 jv = _vec3(jv, self._in_buf[2])
-            if not (type(tv) is arr and tv.dtype is f64 and tv.shape == s3 and tv.strides == s8):
+            if tv is None:
+                tv = self._zero3
+            elif not (type(tv) is arr and tv.dtype is f64 and tv.shape == s3 and tv.strides == s8):
                 tv = _vec3(tv, self._in_buf[3])
         except (TypeError, ValueError):
             self._bad_shape(joint_target, torso, joint_velocity, torso_velocity)
@@ -502,19 +616,14 @@ class WholeBodyTracker:
             mode, message = "braking", "hard limits conflict (a state that cannot stop within its limits)"
             solved = False
         elif not code & K.SOLVED:
-            H, g, bl, bu = self._Hk, self._gk, self._bl, self._bu
-            z, ok = self.backend.solve_packed(H, g, bl, bu)
-            if not ok and self._rescue is not self.backend:
-                z, ok = self._rescue.solve_packed(H, g, bl, bu)
-                mode, message = "relaxed", f"{self.backend.name} failed; solved by daqp"
+            z, ok, fail = self._solve(self._Hk, self._gk)
+            if fail:
+                mode, message = fail
             if not (ok and K.expand(np.ascontiguousarray(z, dtype=_f64), W, self._m)):
                 mode, message, solved = "braking", "no QP solver succeeded", False
         u = self._u
         if not solved:
-            tw = self.platform_limits.brake(u[:3].copy(), self.dt)
-            ax = self.axis_limits.brake(u[3:].copy(), self.dt)
-            vh, vv = 0.5 * float(ax[0] + ax[1]), 0.5 * float(ax[2] + ax[3])
-            u[:] = (float(tw[0]), float(tw[1]), float(tw[2]), vh, vh, vv, vv)
+            u[:] = self._brake(u.tolist())
         # --- wheels and output --------------------------------------------------------------------------
         v = np.zeros(self.layout.nv)
         if self.steering is not None:
@@ -549,17 +658,14 @@ class WholeBodyTracker:
             r = self.layout.root_q
             raise InputError(f"WholeBodyTracker.step: planar joint (cos, sin) not unit length ({q[r + 2]}, {q[r + 3]})")
         names = ("joint_target", "torso", "joint_velocity", "torso_velocity")
-        bad = [n for n, val in zip(names, vals, strict=True) if not np.all(np.isfinite(val))]
-        raise InputError(f"WholeBodyTracker.step: NaN or infinite values in {', '.join(bad) or 'q'}")
+        raise _value_error(q, [(n, [float(x) for x in val]) for n, val in zip(names, vals, strict=True)])
 
     def _step_reference(self, q, joint_target, torso, joint_velocity=None, torso_velocity=None) -> np.ndarray:
         """:meth:`step` on the generic path: the task and constraint objects called one by one (the reference
         of the compiled kernels, and the path for custom task objects or without numba)."""
         lay, ctx, dt = self.layout, self._ctx, self.dt
         # --- inputs -------------------------------------------------------------------------------------
-        q = np.asarray(q, dtype=float)
-        if q.shape != self._q_shape:
-            raise InputError(f"WholeBodyTracker.step: q must have shape ({lay.nq},), got {q.shape}")
+        q = _as_q(q, lay.nq)
         try:
             tgt = _floats3(joint_target)
             tor = _floats3(torso)
@@ -570,10 +676,10 @@ class WholeBodyTracker:
                 "WholeBodyTracker.step: joint_target, torso, joint_velocity and torso_velocity must be 3 numbers "
                 f"each, got {joint_target!r}, {torso!r}, {joint_velocity!r}, {torso_velocity!r}"
             ) from None
-        if not math.isfinite(sum(tgt) + sum(tor) + sum(tv) + sum(wv) + float(q.dot(q))):
-            named = zip(("joint_target", "torso", "joint_velocity", "torso_velocity"), (tgt, tor, tv, wv), strict=True)
-            bad = [n for n, val in named if not all(map(math.isfinite, val))]
-            raise InputError(f"WholeBodyTracker.step: NaN or infinite values in {', '.join(bad) or 'q'}")
+        # (a comparison with NaN is False: NaN fails the range test; max() would skip it, so no max() here)
+        if not all(map(_in_range, tgt + tor + tv + wv)) or not float(np.max(np.abs(q))) <= MAX_INPUT_ABS:
+            names = ("joint_target", "torso", "joint_velocity", "torso_velocity")
+            raise _value_error(q, list(zip(names, (tgt, tor, tv, wv), strict=True)))
         r = lay.root_q
         c, s = float(q[r + 2]), float(q[r + 3])
         if abs(c * c + s * s - 1.0) > 1e-6:
@@ -647,20 +753,17 @@ class WholeBodyTracker:
                 g = np.dot(b, AN, out=self._g)
             h_acc = np.dot(self._G_acc, u_prev[:3], out=self._h_acc)
             h_acc += self._h0_acc
-            z, ok = self.backend.solve_packed(H, g, self._bl, self._bu)
-            if not ok and self._rescue is not self.backend:
-                z, ok = self._rescue.solve_packed(H, g, self._bl, self._bu)
-                mode, message = "relaxed", f"{self.backend.name} failed; solved by daqp"
+            z, ok, fail = self._solve(H, g)
+            if fail:
+                mode, message = fail
             if ok:
+                z = np.asarray(z, dtype=float)
                 zl = z.tolist()
-                ok = math.isfinite(sum(zl))
+                ok = z.shape == (NZ,) and all(map(math.isfinite, zl))
             if not ok:
                 mode, message, z = "braking", "no QP solver succeeded", None
         if z is None:
-            tw = self.platform_limits.brake(np.asarray(u_prev[:3]), dt)
-            ax = self.axis_limits.brake(np.asarray(u_prev[3:]), dt)
-            vh, vv = 0.5 * float(ax[0] + ax[1]), 0.5 * float(ax[2] + ax[3])
-            u = [float(tw[0]), float(tw[1]), float(tw[2]), vh, vh, vv, vv]
+            u = self._brake(u_prev)
         else:
             # drop solver tolerance from the box (the equalities need no such step)
             z0, z1, z2, z3, z4 = (min(max(zl[i], lo_l[i]), hi_l[i]) for i in range(NZ))
@@ -709,6 +812,36 @@ class WholeBodyTracker:
         if not reachable:
             self.counts["unreachable"] += 1
         return v
+
+    def _solve(self, H, g):
+        """(z, ok, fallback) from the back-end, then DAQP when it fails (both paths). ``fallback`` is None, or
+        the (mode, message) of a rescued solve. A back-end that raises counts as failed (the tick then falls
+        back instead of leaving the machine without a command)."""
+        bl, bu = self._bl, self._bu
+        try:
+            z, ok = self.backend.solve_packed(H, g, bl, bu)
+        except (ArithmeticError, ValueError, RuntimeError, TypeError) as exc:
+            z, ok, why = None, False, f" ({type(exc).__name__}: {exc})"
+        else:
+            why = ""
+        if ok or self._rescue is self.backend:
+            return z, ok, None
+        try:
+            z, ok = self._rescue.solve_packed(H, g, bl, bu)
+        except (ArithmeticError, ValueError, RuntimeError, TypeError):
+            z, ok = None, False
+        return z, ok, ("relaxed", f"{self.backend.name} failed{why}; solved by daqp")
+
+    def _brake(self, u_prev) -> list[float]:
+        """The braking decision u (7 floats) from the last one (both paths): the platform twist, first brought
+        inside the speed limits (:meth:`PlatformLimits.scale_into_speed_limits`; a no-op for any twist the QP
+        commanded), decelerates along its direction at the largest rate every acceleration limit allows; each
+        axis pair moves at the mean of its two axes' braked velocities (equal velocities: the alignment holds),
+        each braked toward 0 by at most a dt within its speed limit."""
+        tw = self.platform_limits.brake(self.platform_limits.scale_into_speed_limits(u_prev[:3]), self.dt)
+        ax = self.axis_limits.brake(np.asarray(u_prev[3:], dtype=float), self.dt)
+        vh, vv = 0.5 * float(ax[0] + ax[1]), 0.5 * float(ax[2] + ax[3])
+        return [float(tw[0]), float(tw[1]), float(tw[2]), vh, vh, vv, vv]
 
     def _relaxed_drift(self, d_exact: float, gap: float, d_lo: float, d_hi: float, i: int) -> float:
         """Relative velocity v_r - v_l that closes ``gap`` = q_l - q_r without overshoot: the exact one-tick

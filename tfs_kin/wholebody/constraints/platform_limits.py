@@ -140,8 +140,25 @@ class PlatformLimits:
         v, w = self.speed_mps, self.yaw_rate_rps
         return [min(max(float(twist[0]), -v), v), min(max(float(twist[1]), -v), v), min(max(float(twist[2]), -w), w)]
 
+    def scale_into_speed_limits(self, twist) -> np.ndarray:
+        """``twist`` (3,) brought inside the speed limits it may exceed (a twist the wheels realised, never a QP
+        command): ``(vx, vy)`` scaled to norm ``<= speed_mps``, ``wz`` clipped to ``+-yaw_rate_rps``, then the
+        whole twist scaled so that every MIWD moves at ``|M_i t| <= drive_speed_mps``. Unchanged when inside."""
+        t = np.array(twist, dtype=float)[:3]
+        lin = math.hypot(t[0], t[1])
+        if lin > self.speed_mps:
+            t[:2] *= self.speed_mps / lin
+        t[2] = min(max(t[2], -self.yaw_rate_rps), self.yaw_rate_rps)
+        wheel = float(np.max(np.linalg.norm(self.wheel_maps() @ t, axis=1)))
+        if wheel > self.drive_speed_mps:
+            t *= self.drive_speed_mps / wheel
+        return t
+
     def brake(self, prev_twist, dt: float) -> np.ndarray:
-        """One tick of braking: ``(1 - s) p`` with the largest s <= 1 that keeps every acceleration limit."""
+        """One tick of braking: ``(1 - s) p`` with the largest s <= 1 that keeps every acceleration limit.
+
+        Scaling toward 0 only lowers speeds, so from a ``p`` inside the speed limits (see
+        :meth:`scale_into_speed_limits`) the result is inside them too."""
         p = np.asarray(prev_twist, dtype=float)
         lin_rate = min(self.accel_mps2, self.saturation_accel_mps2)
         limits = [1.0]
