@@ -297,3 +297,15 @@ def test_failed_back_end_is_rescued_by_daqp(tfs, path, failure, monkeypatch):
     assert trk.status.mode == "relaxed" and trk.status.message.startswith("osqp failed")
     assert trk.status.message.endswith("solved by daqp")
     assert np.allclose(v, ref.step(q, target, torso, (0.5, 0.0, 0.0)), rtol=0.0, atol=1e-12)
+
+
+def test_braking_from_a_drift_correction_keeps_every_axis_within_its_acceleration():
+    """A pair whose axes move at different velocities (an alignment correction under way) brakes to one common
+    velocity within a dt of both (the braking step is shared by both paths)."""
+    trk = WholeBodyTracker(tk.load_tfs(), steering=False)
+    prev = [0.0, 0.0, 0.0, 0.50, 0.505, -0.30, -0.296]  # [vx, vy, wz, rx, lx, rz, lz], pairs 4-5 mm/s apart
+    u = trk._brake(prev)
+    adt = np.asarray(trk.axis_limits.accel_mps2, dtype=float) * trk.dt
+    assert np.all(np.abs(np.array(u[3:]) - np.array(prev[3:])) <= adt * (1 + 1e-12))
+    assert u[3] == u[4] and u[5] == u[6]
+    assert abs(u[3]) < 0.505 and abs(u[5]) < 0.30  # and it still brakes

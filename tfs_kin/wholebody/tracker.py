@@ -837,10 +837,21 @@ class WholeBodyTracker:
         inside the speed limits (:meth:`PlatformLimits.scale_into_speed_limits`; a no-op for any twist the QP
         commanded), decelerates along its direction at the largest rate every acceleration limit allows; each
         axis pair moves at the mean of its two axes' braked velocities (equal velocities: the alignment holds),
-        each braked toward 0 by at most a dt within its speed limit."""
+        each braked toward 0 by at most a dt within its speed limit. When the two axes of a pair start with
+        different velocities (an alignment-drift correction was under way) the common velocity is kept within
+        a dt of both, so neither axis exceeds its acceleration limit (possible whenever the two differ by at
+        most the sum of their a dt, which the drift correction's own limits ensure)."""
         tw = self.platform_limits.brake(self.platform_limits.scale_into_speed_limits(u_prev[:3]), self.dt)
-        ax = self.axis_limits.brake(np.asarray(u_prev[3:], dtype=float), self.dt)
-        vh, vv = 0.5 * float(ax[0] + ax[1]), 0.5 * float(ax[2] + ax[3])
+        prev = np.asarray(u_prev[3:], dtype=float)
+        ax = self.axis_limits.brake(prev, self.dt)
+        adt = np.asarray(self.axis_limits.accel_mps2, dtype=float) * self.dt
+        common = []
+        for i in (0, 2):
+            v = 0.5 * float(ax[i] + ax[i + 1])
+            lo = max(prev[i] - adt[i], prev[i + 1] - adt[i + 1])
+            hi = min(prev[i] + adt[i], prev[i + 1] + adt[i + 1])
+            common.append(min(max(v, lo), hi) if lo <= hi else v)
+        vh, vv = common
         return [float(tw[0]), float(tw[1]), float(tw[2]), vh, vh, vv, vv]
 
     def _relaxed_drift(self, d_exact: float, gap: float, d_lo: float, d_hi: float, i: int) -> float:
