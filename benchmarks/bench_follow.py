@@ -10,7 +10,10 @@ Run: ``.venv/bin/python benchmarks/bench_follow.py [--repeat N]``. Prints median
 * the plant alone (``PlanarPlant.step_unchecked``, 1 kHz) and the peer it is measured against: the same
   straight-line channels as a linear state-space model stepped with ``python-control``'s
   ``input_output_response`` (the SPEC section 12 reference for linear simulations) -- ratio = plant / peer;
-* the feasibility bound (four HiGHS LPs: joint x, joint z, subject, heading).
+* the plan's two LPs and the feasibility bound's eight (joint x, joint z, subject, heading, the speed-limited
+  joint x and subject, the two Pareto points at the goals) on the whole synthetic gait, with HiGHS (dual
+  simplex) and PIQP (interior point, the default), and the ratio between them;
+* the whole run of ``tfs-kin follow --activity gait`` with and without the bound (``timing.realtime_factor``).
 """
 
 from __future__ import annotations
@@ -45,6 +48,7 @@ def main() -> None:
     from tfs_kin.studies.follow_bound import feasibility_bound
     from tfs_kin.studies.follow_control import StationGeometry
     from tfs_kin.studies.follow_motion import subject_motion
+    from tfs_kin.studies.follow_preview import preview_plan
 
     gait = tk.motion.synthetic("gait")
     run_follow(FollowConfig(duration_s=0.5, bound=False), recording=gait)  # compile / load the numba cache
@@ -97,10 +101,28 @@ def main() -> None:
           f"same channels): {tpeer * 1e6 / n:7.1f} us/sample; ratio plant/peer {tp / tpeer:5.2f}")
     print(f"whole follow loop per tick / python-control per sample: {gait_wall / gait_ticks / (tpeer / n):5.2f}")
 
-    mot = subject_motion(rec, duration_s=args.seconds)
     geo = StationGeometry(robot)
-    tb = _median(lambda: feasibility_bound(mot, plant, geo), args.repeat)
-    print(f"feasibility bound (3 LPs, {args.seconds:g} s horizon): {tb:6.3f} s")
+    # the LPs of the plan and of the bound on the whole synthetic gait (8 s), per solver, and the whole run
+    gmot = subject_motion(gait)
+    print(f"LPs on the whole synthetic gait ({gmot.duration_s:g} s), median of {args.repeat}:")
+    times = {}
+    for solver in ("highs", "piqp"):
+        tp = _median(lambda s=solver: preview_plan(gmot, plant, geo, margin_m=0.011, solver=s), args.repeat)
+        tb = _median(lambda s=solver: feasibility_bound(gmot, plant, geo, solver=s), args.repeat)
+        times[solver] = (tp, tb)
+        print(f"  {solver:<6} preview plan (2 LPs) {tp:6.3f} s   feasibility bound (<= 8 LPs) {tb:6.3f} s")
+    (hp, hb), (pp, pb) = times["highs"], times["piqp"]
+    print(f"  speed-up piqp vs highs (same run): plan {hp / pp:5.1f}x, bound {hb / pb:5.1f}x")
+    for bound in (False, True):
+        walls, rtfs, lrtfs = [], [], []
+        for _ in range(args.repeat):
+            r = run_follow(FollowConfig(activity="gait", bound=bound))
+            walls.append(r.result.wall_s)
+            rtfs.append(r.result.realtime_factor)
+            lrtfs.append(r.result.metrics["loop_realtime_factor"])
+        print(f"  tfs-kin follow --activity gait{'' if bound else ' --no-bound'}: whole run wall "
+              f"{statistics.median(walls):6.3f} s, timing.realtime_factor {statistics.median(rtfs):5.1f} "
+              f"(loop {statistics.median(lrtfs):5.1f}; goal >= 20)")
 
 
 if __name__ == "__main__":

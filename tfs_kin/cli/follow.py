@@ -57,6 +57,15 @@ def summary_table(result) -> str:
         for k in ("joint_error_max_mm", "joint_error_x_max_mm", "joint_error_z_max_mm", "subject_error_max_mm"):
             if k in bound and k in m:
                 lines.append(f"  {k:<24} achieved {m[k]:9.1f}   bound {bound[k]:9.1f}")
+        jg, sg = bound.get("joint_goal_mm"), bound.get("subject_goal_mm")
+        if jg is not None and sg is not None:
+            s_at_j, j_at_s = bound.get("subject_error_at_joint_goal_max_mm"), bound.get(
+                "joint_error_x_at_subject_goal_max_mm")
+            fmt = lambda v: "unreachable" if v is None else f"{v:.1f}"  # noqa: E731
+            lines.append(f"  both at once: least subject error with joint x <= {jg:g} mm: {fmt(s_at_j)}; least "
+                         f"joint x error with subject <= {sg:g} mm: {fmt(j_at_s)}; both goals "
+                         + ("within the bound (all the force, perfect preview, no feedback margin)"
+                            if bound.get("goals_jointly_feasible") else "NOT reachable together by any controller"))
         if bound.get("lateral_excess_mm", 0.0) > 0.0:
             out = bound["lateral_excess_mm"]
             lines.append(f"  the subject cannot stay between the wings: {out:.0f} mm out at best")

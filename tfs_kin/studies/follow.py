@@ -133,6 +133,9 @@ class FollowConfig:
     #: the requested twist by 0.3-0.5 s and the pose loop through it oscillates (CMU 16_15 straight walk:
     #: joint error 2205 mm with the limiter, 73 mm with the ICR inverse; docs/follow.md, "Diagnosis")
     steering: str = "icr"
+    #: preview controller: cap the plan's joint error (image x, mm) and minimise the subject error within it
+    #: (the Pareto point of the bound, docs/follow.md "Both goals at once"); None: the default objective
+    preview_joint_cap_mm: float | None = None
 
     def checked(self) -> FollowConfig:
         choice(self.activity, "activity", ACTIVITIES)
@@ -146,6 +149,8 @@ class FollowConfig:
         finite_scalar(self.controller_hz, "controller_hz", positive=True)
         if self.duration_s is not None:
             finite_scalar(self.duration_s, "duration_s", positive=True)
+        if self.preview_joint_cap_mm is not None:
+            finite_scalar(self.preview_joint_cap_mm, "preview_joint_cap_mm", positive=True)
         if 1.0 / self.controller_hz < self.dt * (1 - 1e-9):
             raise InputError("controller_hz: the controller cannot run faster than the control tick")
         return self
@@ -299,12 +304,18 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     elif cfg.controller == "preview":
         from .follow_preview import PreviewController
 
-        ctrl = PreviewController(mot, plant, geo, AXIS_REF_MARGIN_M + 1e-3, reaction=cfg.preview_reaction)
+        cap_mm = cfg.preview_joint_cap_mm
+        plan0 = time.perf_counter()
+        ctrl = PreviewController(mot, plant, geo, AXIS_REF_MARGIN_M + 1e-3, reaction=cfg.preview_reaction,
+                                 joint_cap_m=None if cap_mm is None else 1e-3 * cap_mm)
         ctrl.dt_s = dt
+        plan_wall = time.perf_counter() - plan0
     elif cfg.controller == "station":
         ctrl = StationController(geo, cfg.lookahead_s, True)
     else:
         ctrl = StationController(geo, 0.0, False)
+    if controller_used != "preview":
+        plan_wall = 0.0
     feedforward = cfg.controller != "pd"
     pre_P = pre_V = pre_A = None
     if controller_used == "preview":
@@ -526,13 +537,17 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     if cfg.bound:
         from .follow_bound import feasibility_bound
 
+        bound0 = time.perf_counter()
         bound = feasibility_bound(mot, plant, geo)
+        bound_wall = time.perf_counter() - bound0
         metrics.update({f"bound_{k}": v for k, v in bound.items()})
+    else:
+        bound_wall = 0.0
     wall = time.perf_counter() - wall0
     inputs = cfg.inputs()
     inputs.update(controller_used=controller_used, recording=getattr(rec, "name", None),
                   torso_source=mot.torso_source, joint_name=mot.joint_name, duration_s=mot.duration_s,
-                  loop_wall_s=loop_wall)
+                  loop_wall_s=loop_wall, plan_wall_s=plan_wall, bound_wall_s=bound_wall)
     events = supervisor.event_dicts() if supervisor is not None else None
     result = StudyResult("follow", inputs, metrics, wall, simulated_s=mot.duration_s, events=events, extra=extra)
     return FollowRun(result, series, mot, cfg, robot)

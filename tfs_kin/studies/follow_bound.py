@@ -1,5 +1,6 @@
 """Feasibility bound: the smallest tracking error any controller could reach on the same plant with perfect
-preview of the whole motion (issue 9, item 4), as linear programs solved by HiGHS (``scipy.optimize.linprog``).
+preview of the whole motion (issue 9, item 4), as linear programs solved by PIQP's sparse interior-point method
+(HiGHS, ``scipy.optimize.linprog``, as the fallback and on request: :meth:`_LP.minimize`).
 
 The plant is discretised exactly (zero-order hold, step ``h``) channel by channel, ``m x'' + b x' = F``, with
 the forces boxed by the amplifier saturation ``|F| <= C u_max``. Each program minimises the largest error
@@ -11,7 +12,10 @@ the forces boxed by the amplifier saturation ``|F| <= C u_max``. Each program mi
   mass the pair moves; travel limited to the soft limits); error ``e_k = (j_k - p_k) . h_k - x_bc - a_k``,
   with the subject kept between the wings (lateral chest offset within ``LATERAL_M``);
 * **joint, image z** -- the vertical axis (gravity compensated, eq 32 saturation) under the joint height;
-* **subject** -- the chest standoff error along the laser line (platform only), lateral offset constrained;
+* **subject** -- the chest standoff error along the laser line (the platform with the horizontal axes, whose
+  reaction is thrust too), lateral offset constrained;
+* **both at once** -- the least subject error with the joint error capped at the goal, and the reverse
+  (:data:`JOINT_GOAL_MM`, :data:`SUBJECT_GOAL_MM`): whether the two goals are reachable together;
 * **heading** -- the platform yaw against the torso heading with the wheels' yaw authority boxed
   (:func:`_heading_bound`): shows when a turn is faster than any steering of the drives can follow.
 
@@ -37,6 +41,17 @@ from ..params import LIMITS
 #: half-width the chest may move sideways between the wings (m): assumption, wing gap 1.0 m minus a 0.5 m
 #: wide torso
 LATERAL_M = 0.25
+
+
+#: the goals of issue 9's straight-gait acceptance (mm): joint error max <= 5, subject error max <= 100
+JOINT_GOAL_MM = 5.0
+SUBJECT_GOAL_MM = 100.0
+#: a goal's Pareto LP is solved only when the single-error bound is this far below the goal (else it is empty)
+GOAL_CAP_MARGIN_MM = 1e-3
+
+
+#: a lateral excess below this (mm) is the interior point's residual (~1e-6 mm), reported as 0
+LATERAL_EXCESS_TOL_MM = 1e-3
 
 
 #: the platform follows the subject's course, not the gait-frequency sway of the torso: the bound's platform
@@ -68,7 +83,8 @@ def _zoh(m: float, b: float, h: float):
 class _LP:
     """Tiny sparse LP builder: named variable blocks, equality and inequality rows."""
 
-    def __init__(self):
+    def __init__(self, solver: str | None = None):
+        self.solver = solver  # None: LP_SOLVER
         self.n = 0
         self.lo: list = []
         self.hi: list = []
@@ -114,14 +130,84 @@ class _LP:
         return self.minimize(c, "feasibility bound")
 
     def minimize(self, c, what: str = "LP"):
-        """Minimise ``c . x`` over the rows and bounds (HiGHS); :class:`InfeasibleError` naming ``what``."""
+        """Minimise ``c . x`` over the rows and bounds; :class:`InfeasibleError` naming ``what``.
+
+        Solver (``self.solver``, else :data:`LP_SOLVER`): ``"piqp"`` -- the sparse proximal interior-point
+        method of PIQP (direct sparse LDL of the KKT system, which is banded in time for these chains of
+        dynamics) on the equilibrated LP (:func:`_equilibrate`), with HiGHS as the fallback when PIQP is not
+        installed or does not report "solved"; ``"highs"`` -- HiGHS dual simplex (``scipy.optimize.linprog``),
+        the solver of the first versions (a vertex of the optimal face)."""
         A_eq, b_eq = self._mat(self.eq, self.n)
         A_ub, b_ub = self._mat(self.ub, self.n)
         bounds = np.column_stack([np.concatenate(self.lo), np.concatenate(self.hi)])
+        solver = self.solver or LP_SOLVER
+        self.solved_by = "highs"
+        if solver == "piqp":
+            x = _piqp_lp(c, A_ub, b_ub, A_eq, b_eq, bounds)
+            if x is not None:
+                self.solved_by = "piqp"
+                return x
         res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
         if res.status != 0:
             raise InfeasibleError(f"{what}: LP not solved ({res.message})")
         return res.x
+
+
+#: LP solver of the plan and the bound: "piqp" (interior point, sparse direct KKT; HiGHS fallback) or "highs".
+#: Measured on the synthetic gait's eight LPs (docs/follow.md, "Speed: the LPs"): the plan's platform LP
+#: (4812 variables, 8020 rows) takes HiGHS ~9800 dual-simplex iterations (1.5-4.7 s on the shared machine),
+#: PIQP 34 interior-point iterations (~0.1 s), same optimum to 1e-7 relative
+LP_SOLVER = "piqp"
+#: PIQP's stopping tolerances on the equilibrated LP (absolute / relative residuals and duality gap)
+PIQP_EPS_ABS = 1e-9
+PIQP_EPS_REL = 1e-10
+
+
+def _equilibrate(A_ub, A_eq, n):
+    """Column then row scaling (each column's, then each row's, largest magnitude 1) of the stacked constraint
+    matrix: the dynamics rows mix metres with forces (ZOH coefficients ~1e-7 m/N beside 1), which an interior
+    point method's KKT solve does not like. Returns (column scale D, row scales of A_ub and A_eq): the
+    LP in ``x' = x / D`` has rows ``diag(r) A diag(D)``; its optimum is the same point."""
+    blocks = [M for M in (A_ub, A_eq) if M is not None]
+    A = sparse.vstack(blocks).tocsc() if blocks else sparse.csc_matrix((0, n))
+    cmax = abs(A).max(axis=0).toarray().ravel()
+    D = 1.0 / np.where(cmax > 0.0, cmax, 1.0)
+
+    def rows(M):
+        if M is None:
+            return None
+        rmax = abs(M @ sparse.diags(D)).max(axis=1).toarray().ravel()
+        return 1.0 / np.where(rmax > 0.0, rmax, 1.0)
+
+    return D, rows(A_ub), rows(A_eq)
+
+
+def _piqp_lp(c, A_ub, b_ub, A_eq, b_eq, bounds):
+    """The LP solved by PIQP (:meth:`_LP.minimize`); None when PIQP is missing or does not converge."""
+    try:
+        import piqp
+    except ImportError:
+        return None
+    n = c.size
+    D, ru, re = _equilibrate(A_ub, A_eq, n)
+    Ds = sparse.diags(D)
+    solver = piqp.SparseSolver()
+    solver.settings.verbose = False
+    solver.settings.eps_abs, solver.settings.eps_rel = PIQP_EPS_ABS, PIQP_EPS_REL
+    G = h_l = h_u = A = b = None
+    if A_ub is not None:
+        G = sparse.csc_matrix(sparse.diags(ru) @ A_ub @ Ds)
+        h_u = b_ub * ru
+        h_l = np.full(h_u.size, -np.inf)
+    if A_eq is not None:
+        A = sparse.csc_matrix(sparse.diags(re) @ A_eq @ Ds)
+        b = b_eq * re
+    solver.setup(sparse.csc_matrix((n, n)), c * D, A, b, G, h_l, h_u, bounds[:, 0] / D, bounds[:, 1] / D)
+    status = solver.solve()
+    if status != piqp.PIQP_SOLVED:
+        return None
+    x = np.asarray(solver.result.x) * D
+    return np.clip(x, bounds[:, 0], bounds[:, 1])  # the interior point's residual 1e-9 outside a box
 
 
 def _dyn(lp, p, v, F, A, B, extra=None):
@@ -177,6 +263,14 @@ def _speed_octagon(lp, vx, vy, vmax):
             lp.add_ub(np.stack([vx, vy], axis=1), np.tile([sgn, sgn * sv], (n, 1)), np.full(n, math.sqrt(2.0) * vmax))
 
 
+def _inside_octagon(vx, vy, vmax, tol=1e-9) -> bool:
+    """True when every (vx, vy) satisfies the rows of :func:`_speed_octagon` (within ``tol``)."""
+    lim = vmax + tol
+    return bool(np.all(np.abs(vx) <= lim) and np.all(np.abs(vy) <= lim)
+                and np.all(np.abs(vx + vy) <= math.sqrt(2.0) * vmax + tol)
+                and np.all(np.abs(vx - vy) <= math.sqrt(2.0) * vmax + tol))
+
+
 def _horizontal_axis(lp, vx, vy, hx, hy, h, lo, hi, force_n, m_a, A, B, a0, va0, a=None, va=None):
     """Variables (a, va) of a horizontal axis carried by the platform: box [lo, hi] m, force within +-force_n,
     driven also by its reaction to the platform's acceleration along the course direction h (eq 41:
@@ -195,7 +289,8 @@ def _horizontal_axis(lp, vx, vy, hx, hy, h, lo, hi, force_n, m_a, A, B, a0, va0,
     return a, va
 
 
-def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
+def feasibility_bound(mot, plant, geo, step_s: float | None = None, solver: str | None = None,
+                      trade_off_joint_caps_mm=()) -> dict:
     """Lower bounds (mm) of the joint (image x, z, norm) and subject errors for the run's motion and plant.
 
     ``mot``: :class:`~tfs_kin.studies.follow_motion.SubjectMotion` (perfect preview), ``plant``:
@@ -205,7 +300,16 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
     lower bounds),
     ``lateral_excess_mm`` (how far the chest must leave the +-LATERAL_M corridor at best; 0 when it can stay),
     ``joint_error_x_speed_limited_max_mm`` / ``subject_error_speed_limited_max_mm`` (the same bounds for a
-    platform within its planning speed limit ``LIMITS.platform_speed_mps``) and ``step_s``.
+    platform within its planning speed limit ``LIMITS.platform_speed_mps``) and ``step_s``. ``solver``: the LP
+    solver (:meth:`_LP.minimize`; default :data:`LP_SOLVER`).
+
+    Both errors at once (issue 9 asks for the joint AND the subject goal): ``subject_error_at_joint_goal_max_mm``
+    = min max |standoff error| subject to max |joint x error| <= :data:`JOINT_GOAL_MM`, and
+    ``joint_error_x_at_subject_goal_max_mm`` = min max |joint x error| subject to max |standoff error| <=
+    :data:`SUBJECT_GOAL_MM` (None where the cap alone is out of reach), ``joint_goal_mm`` / ``subject_goal_mm``
+    and ``goals_jointly_feasible`` (the first within the subject goal and the vertical bound within the joint
+    goal). ``trade_off_joint_caps_mm``: further joint caps (mm); ``trade_off_subject_max_mm`` maps each (as a
+    string) to the least subject error with that cap -- the Pareto front of the two errors.
     Raises :class:`~tfs_kin.errors.InfeasibleError` if HiGHS fails.
     """
     dt = float(mot.t[1] - mot.t[0])
@@ -261,8 +365,14 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
 
     # --- subject: standoff error along the laser line ----------------------------------------------------
     def subject(vmax):
-        lp = _LP()
-        px, py, _, _ = platform(lp, vmax=vmax)
+        """min max |standoff error|: the platform with the horizontal axes (their reaction ``m_c a''`` is
+        thrust too -- carriages swung back push the platform forward -- so a platform-only LP would not be a
+        lower bound of the plant); returns (mm, lateral slack mm, whether the optimum keeps to the
+        speed limit)."""
+        lp = _LP(solver)
+        a, va = lp.var(N + 1, geo.axis_lo[1], geo.axis_hi[1]), lp.var(N + 1)
+        px, py, vx, vy = platform(lp, va, vmax)
+        _horizontal_axis(lp, vx, vy, hx, hy, h, geo.axis_lo[1], geo.axis_hi[1], Fa, m_a, Aa, Ba, st0[4], v0[4], a, va)
         t = lp.var(1, 0.0)
         # chest base-x = (c - p) . h ; standoff error = cx0 - chest base-x  (cx0 = laser x - standoff)
         base = cx0 - (ch[:, 0] * hx + ch[:, 1] * hy)
@@ -270,11 +380,12 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
         lp.add_ub(cols, np.stack([hx, hy, -np.ones(N + 1)], axis=1), -base)
         lp.add_ub(cols, np.stack([-hx, -hy, -np.ones(N + 1)], axis=1), base)
         x = lp.solve(t, lp.slack)
-        return float(x[t[0]] * 1e3), float(x[lp.slack[0]] * 1e3)
+        slow = _inside_octagon(x[vx], x[vy], LIMITS.platform_speed_mps)
+        return float(x[t[0]] * 1e3), float(x[lp.slack[0]] * 1e3), slow
 
     # --- joint, image x: platform + horizontal axis -------------------------------------------------------
     def joint_x(vmax):
-        lp = _LP()
+        lp = _LP(solver)
         a, va = lp.var(N + 1, geo.axis_lo[1], geo.axis_hi[1]), lp.var(N + 1)
         px, py, vx, vy = platform(lp, va, vmax)
         a, va = _horizontal_axis(lp, vx, vy, hx, hy, h, geo.axis_lo[1], geo.axis_hi[1], Fa, m_a, Aa, Ba, st0[4],
@@ -284,22 +395,65 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
         cols = np.stack([px, py, a, np.full(N + 1, t[0])], axis=1)
         lp.add_ub(cols, np.stack([-hx, -hy, -np.ones(N + 1), -np.ones(N + 1)], axis=1), -e0)
         lp.add_ub(cols, np.stack([hx, hy, np.ones(N + 1), -np.ones(N + 1)], axis=1), e0)
-        return float(lp.solve(t, lp.slack)[t[0]])
+        x = lp.solve(t, lp.slack)
+        return float(x[t[0]]), _inside_octagon(x[vx], x[vy], LIMITS.platform_speed_mps)
 
-    out["subject_error_max_mm"], out["lateral_excess_mm"] = subject(None)
-    bx = joint_x(None)
+    # --- both at once: the joint along the image x AND the standoff (the Pareto trade-off) ------------------
+    def joint_and_subject(joint_cap_m=None, subject_cap_m=None):
+        """min max |standoff error| with max |joint x error| <= joint_cap_m, or min max |joint x error| with
+        max |standoff error| <= subject_cap_m (the other error free): one platform, one axis, both errors."""
+        lp = _LP(solver)
+        a, va = lp.var(N + 1, geo.axis_lo[1], geo.axis_hi[1]), lp.var(N + 1)
+        px, py, vx, vy = platform(lp, va)
+        a, va = _horizontal_axis(lp, vx, vy, hx, hy, h, geo.axis_lo[1], geo.axis_hi[1], Fa, m_a, Aa, Ba, st0[4],
+                                 v0[4], a, va)
+        t = lp.var(1, 0.0)
+        one = np.ones(N + 1)
+        e0 = j[:, 0] * hx + j[:, 1] * hy - geo.bc_x0
+        base = cx0 - (ch[:, 0] * hx + ch[:, 1] * hy)
+        if joint_cap_m is not None:  # |e0 - p.h - a| <= cap ; |base + p.h| <= t
+            cols = np.stack([px, py, a], axis=1)
+            lp.add_ub(cols, np.stack([-hx, -hy, -one], axis=1), joint_cap_m - e0)
+            lp.add_ub(cols, np.stack([hx, hy, one], axis=1), joint_cap_m + e0)
+            cols = np.stack([px, py, np.full(N + 1, t[0])], axis=1)
+            lp.add_ub(cols, np.stack([hx, hy, -one], axis=1), -base)
+            lp.add_ub(cols, np.stack([-hx, -hy, -one], axis=1), base)
+        else:  # |base + p.h| <= cap ; |e0 - p.h - a| <= t
+            cols = np.stack([px, py], axis=1)
+            lp.add_ub(cols, np.stack([hx, hy], axis=1), subject_cap_m - base)
+            lp.add_ub(cols, np.stack([-hx, -hy], axis=1), subject_cap_m + base)
+            cols = np.stack([px, py, a, np.full(N + 1, t[0])], axis=1)
+            lp.add_ub(cols, np.stack([-hx, -hy, -one, -one], axis=1), -e0)
+            lp.add_ub(cols, np.stack([hx, hy, one, -one], axis=1), e0)
+        return float(lp.solve(t, lp.slack)[t[0]] * 1e3)
+
+    out["subject_error_max_mm"], lat_mm, sub_slow = subject(None)
+    out["lateral_excess_mm"] = lat_mm if lat_mm > LATERAL_EXCESS_TOL_MM else 0.0
+    bx, bx_slow = joint_x(None)
+    # the Pareto points at the goals of issue 9 (only where the cap alone is reachable, else the LP is empty)
+    jg, sg = JOINT_GOAL_MM, SUBJECT_GOAL_MM
+    out["joint_goal_mm"], out["subject_goal_mm"] = jg, sg
+    out["subject_error_at_joint_goal_max_mm"] = (
+        joint_and_subject(joint_cap_m=jg * 1e-3) if bx * 1e3 < jg - GOAL_CAP_MARGIN_MM else None)
+    out["joint_error_x_at_subject_goal_max_mm"] = (
+        joint_and_subject(subject_cap_m=sg * 1e-3) if out["subject_error_max_mm"] < sg - GOAL_CAP_MARGIN_MM else None)
+    if trade_off_joint_caps_mm:
+        out["trade_off_subject_max_mm"] = {f"{cap:g}": (joint_and_subject(joint_cap_m=cap * 1e-3)
+                                                        if bx * 1e3 < cap - GOAL_CAP_MARGIN_MM else None)
+                                           for cap in trade_off_joint_caps_mm}
     # the same with the platform's planning speed limit (the loop never commands a wheel beyond
     # LIMITS.drive_speed_mps): the octagon |vx|, |vy| <= v, |vx +- vy| <= sqrt(2) v contains the speed circle,
     # so these are lower bounds for a platform that keeps to its speed limit
     v_lim = LIMITS.platform_speed_mps
-    out["subject_error_speed_limited_max_mm"] = subject(v_lim)[0]
-    out["joint_error_x_speed_limited_max_mm"] = joint_x(v_lim) * 1e3
+    # (exact shortcut: where the free optimum already keeps to the limit it is also the limited LP's optimum)
+    out["subject_error_speed_limited_max_mm"] = out["subject_error_max_mm"] if sub_slow else subject(v_lim)[0]
+    out["joint_error_x_speed_limited_max_mm"] = (bx if bx_slow else joint_x(v_lim)[0]) * 1e3
 
     # --- joint, image z: vertical axis ------------------------------------------------------------------
     lz = plant.channels["lz"]
     m_z = float(M[6, 6])
     Az, Bz = _zoh(m_z, lz.damping_n_s_per_m, h)
-    lp = _LP()
+    lp = _LP(solver)
     z = lp.var(N + 1, geo.axis_lo[3], geo.axis_hi[3])
     vz = lp.var(N + 1)
     Fz = lp.var(N, lz.force_per_volt_n * lz.saturation_v[0], lz.force_per_volt_n * lz.saturation_v[1])
@@ -314,14 +468,18 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None) -> dict:
     out["joint_error_x_max_mm"] = bx * 1e3
     out["joint_error_z_max_mm"] = bz * 1e3
     out["joint_error_max_mm"] = max(bx, bz) * 1e3
+    # both goals at once: the vertical channel is separate, so the joint goal needs it too (the image error
+    # is the norm of x and z, so this is still a necessary condition)
+    s_at_j = out["subject_error_at_joint_goal_max_mm"]
+    out["goals_jointly_feasible"] = bool(s_at_j is not None and s_at_j <= sg and bz * 1e3 <= jg)
     # the loop's own initial yaw and yaw rate: the raw torso heading and its 0.2 s slope (follow.run_follow)
     w0 = float(mot.torso[h0, 2] - mot.torso[0, 2]) / (h0 * dt)
     out["heading_error_max_deg"] = math.degrees(_heading_bound(lp_n=N, h=h, M=M, plant=plant, mot=mot, idx=idx,
-                                                                yaw0=float(mot.torso[0, 2]), w0=w0))
+                                                                yaw0=float(mot.torso[0, 2]), w0=w0, solver=solver))
     return out
 
 
-def _heading_bound(lp_n, h, M, plant, mot, idx, yaw0, w0) -> float:
+def _heading_bound(lp_n, h, M, plant, mot, idx, yaw0, w0, solver=None) -> float:
     """Smallest max |platform yaw - torso heading| (rad) the wheels' yaw authority allows (perfect preview).
 
     Relaxed yaw channel ``I w' + b_w w = tau``, ``|tau| <= sum_i F_i r_i``: ``I`` is the yaw inertia about the
@@ -340,7 +498,7 @@ def _heading_bound(lp_n, h, M, plant, mot, idx, yaw0, w0) -> float:
     b_w = 1e-6 * inertia  # ~0: the exact ZOH below needs b > 0
     Aw, Bw = _zoh(inertia, b_w, h)
     target = mot.torso[idx, 2]
-    lp = _LP()
+    lp = _LP(solver)
     th, w = lp.var(lp_n + 1), lp.var(lp_n + 1)
     tau = lp.var(lp_n, -tau_max, tau_max)
     _dyn(lp, th, w, tau, Aw, Bw)

@@ -34,6 +34,8 @@ from .follow_bound import _LP, LATERAL_M, _axis_reaction, _dyn, _horizontal_axis
 
 #: weight of the standoff's worst error against the joint's (the image matters most)
 W_S = 0.1
+#: the standoff's weight when the joint error is capped (``joint_cap_m``): the standoff is then the objective
+W_S_CAPPED = 10.0
 #: weights of the mean absolute errors (joint, standoff): choose the min-max optimum that stays close
 W_MEAN = 0.2
 W_MEAN_S = 0.02
@@ -50,7 +52,8 @@ FIRST_VERSION_FORCE_SHARE = 0.8
 PLAN_SPEED_SHARE = 0.9
 
 
-def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float = 0.0, reaction: bool = True) -> dict:
+def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float = 0.0, reaction: bool = True,
+                 solver: str | None = None, joint_cap_m: float | None = None) -> dict:
     """Optimal reference trajectories for the whole motion ``mot`` (module doc). Returns a dict of arrays on
     the LP grid: ``t`` (s), ``x``, ``y`` (m, world), ``a`` (horizontal axis, m), ``z`` (vertical axis, m) and
     their velocities ``vx``, ``vy``, ``va``, ``vz`` (m/s), plus the planned worst errors ``joint_x_mm``,
@@ -58,7 +61,12 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
     ``margin_m``: the axes' planned travel stays this far inside ``geo.axis_lo``/``axis_hi`` (the loop's
     axis servo keeps its reference there). ``reaction``: the platform's dynamics include the horizontal axes'
     reaction ``m_c a''`` (the plant has it; False: the one-way coupling of the first version, which planned
-    accelerations of the platform that the axes' swing then cancelled, docs/follow.md).
+    accelerations of the platform that the axes' swing then cancelled, docs/follow.md). ``solver``: the LP
+    solver (:meth:`.follow_bound._LP.minimize`; default :data:`.follow_bound.LP_SOLVER`, but HiGHS for
+    ``reaction=False``, which reproduces the first version's plans exactly). ``joint_cap_m``: plan with the
+    joint error capped (``t_j <= joint_cap_m``, a hard bound) and the standoff's worst error weighted
+    :data:`W_S_CAPPED` instead of :data:`W_S` (least subject error within the joint cap: the Pareto point of
+    :func:`.follow_bound.feasibility_bound`); None: the default objective.
     Raises :class:`~tfs_kin.errors.InfeasibleError` if HiGHS fails."""
     dt = float(mot.t[1] - mot.t[0])
     if step_s is None:
@@ -89,7 +97,9 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
     cx0, cy0 = geo.chest_xy
     one = np.ones(N + 1)
 
-    lp = _LP()
+    if solver is None and not reaction:
+        solver = "highs"
+    lp = _LP(solver)
     px, py = lp.var(N + 1), lp.var(N + 1)
     vx, vy = lp.var(N + 1, -vmax, vmax), lp.var(N + 1, -vmax, vmax)
     # speed inside the octagon |vx|, |vy| <= vmax, |vx +- vy| <= sqrt(2) vmax (within 8 % of the circle)
@@ -114,7 +124,7 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
     # horizontal axis with its reaction to the platform's acceleration along the course
     a, va = _horizontal_axis(lp, vx, vy, hx, hy, h, a_lo, a_hi, Fa, m_a, Aa, Ba, st0[4], v0[4], a, va)
     # joint error |e0 - p.h - a| <= ej_k <= tj ; standoff error |base + p.h| <= es_k <= ts
-    tj, ts = lp.var(1, 0.0), lp.var(1, 0.0)
+    tj, ts = lp.var(1, 0.0, np.inf if joint_cap_m is None else joint_cap_m), lp.var(1, 0.0)
     ej, es = lp.var(N + 1, 0.0), lp.var(N + 1, 0.0)
     e0 = j[:, 0] * hx + j[:, 1] * hy - geo.bc_x0
     cols = np.stack([px, py, a, ej], axis=1)
@@ -132,13 +142,13 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
     cols = np.stack([px, py, el], axis=1)
     lp.add_ub(cols, np.stack([-nx, -ny, -one], axis=1), -lat0)
     lp.add_ub(cols, np.stack([nx, ny, -one], axis=1), lat0)
-    x = _solve(lp, {tj[0]: 1.0, ts[0]: W_S, sl[0]: 10.0},
+    x = _solve(lp, {tj[0]: 1.0, ts[0]: W_S if joint_cap_m is None else W_S_CAPPED, sl[0]: 10.0},
                [(ej, W_MEAN / (N + 1)), (es, W_MEAN_S / (N + 1)), (el, W_LAT / (N + 1))])
 
     # vertical axis under the joint height
     lzc = plant.channels["lz"]
     Az, Bz = _zoh(m_z, lzc.damping_n_s_per_m, h)
-    lpz = _LP()
+    lpz = _LP(solver)
     z = lpz.var(N + 1, geo.axis_lo[3] + margin_m, geo.axis_hi[3] - margin_m)
     vz = lpz.var(N + 1)
     fz = share * lzc.force_per_volt_n
@@ -171,9 +181,10 @@ class PreviewController:
     """The plan of :func:`preview_plan` as reference tables of the 7 DOFs ``[x, y, yaw, rx, lx, rz, lz]``:
     position, velocity and acceleration on every tick of ``mot.t`` (the loop feeds the acceleration forward)."""
 
-    def __init__(self, mot, plant, geo, margin_m: float = 0.0, reaction: bool = True):
+    def __init__(self, mot, plant, geo, margin_m: float = 0.0, reaction: bool = True,
+                 joint_cap_m: float | None = None):
         self.geo = geo
-        self.lp = pl = preview_plan(mot, plant, geo, margin_m=margin_m, reaction=reaction)
+        self.lp = pl = preview_plan(mot, plant, geo, margin_m=margin_m, reaction=reaction, joint_cap_m=joint_cap_m)
         t = mot.t
         P, V, A = np.empty((t.size, 7)), np.empty((t.size, 7)), np.empty((t.size, 7))
         for i, key in ((0, "x"), (1, "y"), (3, "a"), (5, "z")):
