@@ -167,3 +167,50 @@ def test_identification_of_absurd_data_is_refused(tmp_path, capsys):
     path = tmp_path / "huge.csv"
     np.savetxt(path, data, delimiter=",", header="t,u,x", comments="")
     assert_one_line_error(["linear", "--identify", path], capsys, contains="units")
+
+
+def _streams(seed, m=3000):
+    rng = np.random.default_rng(seed)
+    t = np.arange(m) * 1e-3
+    enc = np.empty((m, 4))
+    enc[:, 0] = 0.2 * np.sin(2 * np.pi * 0.7 * t)
+    enc[:, 1] = enc[:, 0]
+    enc[:, 2] = 0.5 + 0.1 * np.sin(2 * np.pi * 0.3 * t)
+    enc[:, 3] = enc[:, 2]
+    kind = seed % 5
+    k = int(rng.integers(200, m - 200))
+    if kind == 1:
+        enc[k:, 1] += 0.006  # misalignment
+    elif kind == 2:
+        enc[k:, 0] = enc[k:, 1] = 0.39  # soft limit
+    elif kind == 3:
+        enc[k, 2] = np.nan  # invalid encoder
+    elif kind == 4:
+        enc[k:, 1] += 0.05  # misalignment growing into a beam leak
+    return t, enc
+
+
+@pytest.mark.parametrize("seed", range(10))
+@pytest.mark.parametrize("inject", [(), ("bumper@1.2",), ("estop@0.3", "watchdog@2.0")])
+def test_step_encoders_equals_tick_by_tick_steps(seed, inject):
+    """The batch entry point gives the same outputs, events and state as one step() per tick, also when it is
+    asked to stop at the first change of verdict and resumed (as the follow loop does)."""
+    t, enc = _streams(seed)
+    ref = Supervisor(injector=FaultInjector(inject))
+    ref.arm("auto")
+    outs = [ref.step(float(tk_), SafetyInputs.from_encoders(*e)) for tk_, e in zip(t, enc, strict=True)]
+    want = np.array([[o.drives_enabled, o.brakes_engaged, o.xray_on] for o in outs])
+    sup = Supervisor(injector=FaultInjector(inject))
+    sup.arm("auto")
+    got, start, guess = [], 0, (True, False)
+    while start < t.size:
+        end = min(start + 10, t.size)  # controller periods of 10 ticks
+        n, d, b, x = sup.step_encoders(t[start:end], enc[start:end],
+                                       stop=lambda dd, bb, g=guess: dd != g[0] or (not dd and bb != g[1]))  # fmt: skip
+        got.append(np.column_stack([d, b, x]))
+        guess = (bool(d[-1]), bool(b[-1]))
+        start += n
+    assert np.array_equal(np.vstack(got), want)
+    assert sup.event_dicts() == ref.event_dicts() and sup.mode == ref.mode
+    assert_typed_error(lambda: sup.step_encoders(t[:5], enc[:4]))
+    assert_typed_error(lambda: sup.step_encoders(t[:5] - 10.0, enc[:5]))  # clock backwards

@@ -30,8 +30,9 @@ import numpy as np
 from ..errors import InputError, SafetyError
 from ..params import GEOMETRY, LIMITS
 from ..validation import finite_scalar
-from .beam import leak_offset_m, perimeter_hits
+from .beam import BEAM, leak_offset_m, perimeter_hits
 from .faults import MISALIGN_OFFSET_M, FaultInjector
+from .kernels import quiet_prefix
 
 
 class Mode(str, Enum):
@@ -316,6 +317,58 @@ class Supervisor:
             xray_on=xray,
             trips=tuple(sorted(self._latched)),
         )
+
+    def step_encoders(self, times_s, encoders_m, stop=None):
+        """Step the ticks at ``times_s`` ((m,) s, increasing) of a simulated machine whose readings are the
+        encoders ``encoders_m`` ((m, 4) m: rx, lx, rz, lz) and nothing else pressed -- exactly as successive
+        ``step(t, SafetyInputs.from_encoders(*enc))`` calls would, with the same events.
+
+        ``stop``: optional ``stop(drives_enabled, brakes_engaged) -> bool``, asked after each tick; stepping
+        ends after the first tick for which it is true (the remaining ticks are not consumed). Returns
+        ``(n, drives, brakes, xray)``: the number of ticks stepped and their outputs ((n,) bool arrays).
+
+        The quiet ticks -- armed, nothing latched, no injection due, every interlock closed on the readings
+        (the same comparisons as :meth:`_check`, compiled: :func:`tfs_kin.safety.kernels.quiet_prefix`) -- have
+        one known outcome and are evaluated in one go; from the first tick that could change anything on, the
+        ticks are stepped one by one. This is what a
+        1 kHz simulation calls once per controller period.
+        """
+        t = np.asarray(times_s, dtype=float)
+        enc = np.asarray(encoders_m, dtype=float)
+        m = t.size
+        if t.ndim != 1 or enc.shape != (m, 4):
+            raise InputError(f"step_encoders: times (m,) and encoders (m, 4) expected, got {t.shape}, {enc.shape}")
+        drives = np.zeros(m, dtype=bool)
+        brakes = np.zeros(m, dtype=bool)
+        xray = np.zeros(m, dtype=bool)
+        quiet = 0
+        if m and self.mode in (Mode.AUTO, Mode.MANUAL) and not self._latched and self._missed == 0:
+            if not np.all(np.isfinite(t)):
+                raise InputError("t_s: times must be finite")
+            if t[0] < self._last_t or np.any(np.diff(t) < 0.0):
+                raise InputError(f"t_s: the safety loop's clock went backwards (from {self._last_t} s)")
+            c = self.config
+            lo, hi = c.vertical_soft_limits_m
+            t_inj = min(i.t_s for i in self.injector.injections) if self.injector else math.inf
+            quiet = quiet_prefix(np.ascontiguousarray(t), np.ascontiguousarray(enc), c.misalign_tol_m,
+                                 c.horizontal_soft_limit_m, float(lo), float(hi), BEAM.perimeter_radius_m,
+                                 BEAM.field_radius_m, t_inj)  # fmt: skip
+            d, b, x = True, False, self.xray_enabled  # heartbeat and deadman held, nothing latched
+            if quiet and stop is not None and stop(d, b):
+                quiet = 1
+            drives[:quiet], brakes[:quiet], xray[:quiet] = d, b, x
+            if quiet:
+                self._last_t = float(t[quiet - 1])
+            if quiet and stop is not None and stop(d, b):
+                return quiet, drives[:quiet], brakes[:quiet], xray[:quiet]
+        n = quiet
+        for k in range(quiet, m):
+            out = self.step(float(t[k]), SafetyInputs.from_encoders(*enc[k]))
+            drives[k], brakes[k], xray[k] = out.drives_enabled, out.brakes_engaged, out.xray_on
+            n = k + 1
+            if stop is not None and stop(out.drives_enabled, out.brakes_engaged):
+                break
+        return n, drives[:n], brakes[:n], xray[:n]
 
     def event_dicts(self) -> list[dict]:
         """Events as JSON-ready dicts (the ``events`` list of the results schema)."""

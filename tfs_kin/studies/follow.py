@@ -405,11 +405,12 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     plan_p, plan_v, t_plan = ref_p.copy(), ref_v.copy(), 0.0
     joint_fn = lambda t: est.joint.predict(t)  # noqa: E731
     torso_fn = lambda t: est.torso.predict(t)  # noqa: E731
-    from ..safety.supervisor import SafetyInputs
+    from ..safety.supervisor import SafetyInputs, Supervisor
 
     ctrl_ticks = 0
     report_every = max(1, K // 50)
     guess = (True, False)  # the supervisor's last verdict: (drives enabled, brakes engaged)
+    batch_supervisor = isinstance(supervisor, Supervisor)
     zero7 = [0.0] * 7
     zero_blend = np.zeros((period, 7))
     wheels = plant.wheels
@@ -484,17 +485,28 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             off = kk - k0
             FK.run_ticks(kk, k1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP[off:], BV[off:], BA[off:], angles,
                          drives, brakes, lp, M_p, couple, axp, cnt, *records, *pstate)
-            enc = [ax_prev, *S_axes[kk : k1 - 1].tolist()]
             changed = None
-            for j in range(m):
-                e = enc[j]
-                out = supervisor.step((kk + j) * dt, SafetyInputs(rx_m=e[0], lx_m=e[1], rz_m=e[2], lz_m=e[3]))
-                verdict = (bool(out.drives_enabled), bool(out.brakes_engaged))
-                S_xray[kk + j] = bool(out.xray_on)
-                S_drives[kk + j] = verdict[0]
+            if batch_supervisor:  # the default supervisor: one call per period (quiet ticks vectorised)
+                enc = np.vstack([ax_prev, S_axes[kk : k1 - 1]])
+                n, d_out, b_out, x_out = supervisor.step_encoders(
+                    np.arange(kk, k1) * dt, enc, stop=lambda dd, bb, g=guess: dd != g[0] or (not dd and bb != g[1])
+                )
+                S_xray[kk : kk + n] = x_out
+                S_drives[kk : kk + n] = d_out
+                verdict = (bool(d_out[-1]), bool(b_out[-1]))
                 if verdict[0] != guess[0] or (not verdict[0] and verdict[1] != guess[1]):
-                    changed, guess = j, verdict
-                    break
+                    changed, guess = n - 1, verdict
+            else:
+                enc = [ax_prev, *S_axes[kk : k1 - 1].tolist()]
+                for j in range(m):
+                    e = enc[j]
+                    out = supervisor.step((kk + j) * dt, SafetyInputs.from_encoders(e[0], e[1], e[2], e[3]))
+                    verdict = (bool(out.drives_enabled), bool(out.brakes_engaged))
+                    S_xray[kk + j] = bool(out.xray_on)
+                    S_drives[kk + j] = verdict[0]
+                    if verdict[0] != guess[0] or (not verdict[0] and verdict[1] != guess[1]):
+                        changed, guess = j, verdict
+                        break
             if changed is None:
                 break
             plant.restore(snap)
