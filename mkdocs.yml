@@ -14,5 +14,6 @@ nav:
   - Whole-body QP: wholebody.md
   - PA-10 pitch study: pa10.md
   - Follow study: follow.md
+  - Follow envelope: envelope.md
   - Safety: safety.md
   - Results schema: results.md

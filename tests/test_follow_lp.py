@@ -141,3 +141,32 @@ def test_speed_limit_shortcut_equals_the_limited_lp(gait, monkeypatch):
     rng = np.random.default_rng(0)
     v = rng.uniform(-1.0, 1.0, (2, 1000))
     assert inside(v[0], v[1], 1.5) and not inside(v[0] + 1.1, v[1] + 1.1, 1.5)
+
+
+def test_a_stalled_simplex_is_retried_with_the_interior_point_method(monkeypatch):
+    """HiGHS' dual simplex gets a time limit; a solve that hits it (status 1) is repeated with highs-ipm."""
+    import scipy.optimize
+
+    from tfs_kin.studies import follow_bound
+
+    calls = []
+    real = scipy.optimize.linprog
+
+    def stalling(*args, method="highs", options=None, **kw):
+        calls.append((method, dict(options or {})))
+        if method == "highs":
+
+            class Stalled:
+                status, message = 1, "time limit reached"
+
+            return Stalled()
+        return real(*args, method=method, options=options, **kw)
+
+    monkeypatch.setattr(follow_bound, "linprog", stalling)
+    lp = follow_bound._LP(solver="highs")
+    x_idx = lp.var(2, lo=0.0, hi=5.0)
+    lp.add_ub(x_idx[None, :], [[-1.0, -1.0]], [-1.0])  # x0 + x1 >= 1
+    x = lp.minimize(np.array([1.0, 2.0]))
+    assert [m for m, _ in calls] == ["highs", "highs-ipm"]
+    assert calls[0][1]["time_limit"] == follow_bound.HIGHS_TIME_LIMIT_S
+    assert lp.solved_by == "highs-ipm" and x == pytest.approx([1.0, 0.0], abs=1e-7)

@@ -147,7 +147,12 @@ class _LP:
             if x is not None:
                 self.solved_by = "piqp"
                 return x
-        res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+        res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs",
+                      options={"time_limit": HIGHS_TIME_LIMIT_S})  # fmt: skip
+        if res.status in (1, 4):  # limit hit (a stalled simplex) or numerical trouble: the interior point finishes
+            self.solved_by = "highs-ipm"
+            res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs-ipm",
+                          options={"time_limit": HIGHS_TIME_LIMIT_S})  # fmt: skip
         if res.status != 0:
             raise InfeasibleError(f"{what}: LP not solved ({res.message})")
         return res.x
@@ -158,6 +163,9 @@ class _LP:
 #: (4812 variables, 8020 rows) takes HiGHS ~9800 dual-simplex iterations (1.5-4.7 s on the shared machine),
 #: PIQP 34 interior-point iterations (~0.1 s), same optimum to 1e-7 relative
 LP_SOLVER = "piqp"
+#: time limit of one HiGHS solve (s): the dual simplex was seen to stall for minutes on one of these LPs (envelope
+#: grid, 0.6 m/s, R = 4 m, 8 s) that the interior-point variant solves in ~1 s, so a hit limit retries with it
+HIGHS_TIME_LIMIT_S = 15.0
 #: PIQP's stopping tolerances on the equilibrated LP (absolute / relative residuals and duality gap)
 PIQP_EPS_ABS = 1e-9
 PIQP_EPS_REL = 1e-10

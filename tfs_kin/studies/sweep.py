@@ -151,11 +151,15 @@ def _summary_of(path: Path) -> dict:
 
 
 def run_sweep(cfg: dict, out_dir, backend: str = "loky", address: str | None = None, n_jobs: int = -1,
-              progress: bool = True) -> dict:
+              progress: bool = True, *, grid=None, runner=None, reader=None) -> dict:
     """Run every unfinished case of ``cfg`` (see module doc) into ``out_dir``; returns the summary dict.
 
     ``backend``: "loky" | "dask" | "ray" | "sequential"; ``address``: scheduler address (dask) or cluster
     address (ray); None starts a local one, bound to 127.0.0.1.
+    Hook for other grids on the same machinery (e.g. :mod:`tfs_kin.studies.envelope`): ``grid`` is a list of
+    ``(case, case id)`` run instead of ``cases(cfg)`` (``cfg`` is then ignored), ``runner(case, path)`` (a
+    picklable module-level function, default :func:`run_case`) runs one case, writes its JSON atomically and
+    returns its summary, and ``reader(path)`` gives the summary of a finished case (default: the follow keys).
     """
     from joblib import Parallel, delayed, parallel_config
 
@@ -167,12 +171,12 @@ def run_sweep(cfg: dict, out_dir, backend: str = "loky", address: str | None = N
     case_dir = out_dir / "cases"
     case_dir.mkdir(parents=True, exist_ok=True)
     todo, done = [], []
-    for c in cases(cfg):
-        p = case_dir / f"{case_id(c)}.json"
+    for c, cid in grid if grid is not None else ((c, case_id(c)) for c in cases(cfg)):
+        p = case_dir / f"{cid}.json"
         (done if p.is_file() else todo).append((c, p))
-    results = [_summary_of(p) for _, p in done]
+    results = [(reader or _summary_of)(p) for _, p in done]
     if todo:
-        jobs = (delayed(run_case)(c, str(p)) for c, p in todo)
+        jobs = (delayed(runner or run_case)(c, str(p)) for c, p in todo)
         bar = _progress(len(todo), progress)
         with _backend(backend, address) as (name, extra):
             with parallel_config(backend=name, n_jobs=n_jobs if name != "sequential" else 1, **extra):
