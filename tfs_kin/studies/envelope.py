@@ -41,12 +41,12 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..atomic import atomic_write
 from ..errors import InputError
 from ..motion.synthetic import HEIGHT_RANGE_IN
 from ..params import LIMITS, SATURATION_V
@@ -528,11 +528,8 @@ def plot_envelope(rows: list[dict], out_dir, joint_max_mm: float = JOINT_MAX_MM,
                          f"{subject_max_mm:g} mm (whole walk)\nlabels: joint error max, mm (feasibility bound); "
                          "c: in the curve window", fontsize=9)
             fig.tight_layout(rect=(0, 0.06, 1, 1))
-            path = Path(out_dir) / f"envelope_{var}.png"
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
-            fig.savefig(tmp, dpi=dpi)
-            tmp.replace(path)
+            path = atomic_write(Path(out_dir) / f"envelope_{var}.png", lambda tmp, f=fig: f.savefig(tmp, dpi=dpi),
+                                suffix=".tmp.png")  # fmt: skip
             out.append(path)
         finally:
             plt.close(fig)

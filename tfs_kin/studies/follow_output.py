@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..atomic import atomic_write
 from .follow_metrics import image_errors, subject_errors
 
 
@@ -26,12 +27,10 @@ def write_plan_csv(run, path) -> Path:
         cols.append((f"{a}_v_mps", s["nu"][:, 3 + i]))
     cols.append(("drives_enabled", s["drives_enabled"].astype(float)))
     cols.append(("xray_on", s["xray_on"].astype(float)))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     data = np.column_stack([c for _, c in cols])
     fmt = ["%.4f"] + ["%.6f"] * (data.shape[1] - 3) + ["%d", "%d"]
-    np.savetxt(path, data, delimiter=",", header=",".join(h for h, _ in cols), comments="", fmt=fmt)
-    return path
+    header = ",".join(h for h, _ in cols)
+    return atomic_write(path, lambda tmp: np.savetxt(tmp, data, delimiter=",", header=header, comments="", fmt=fmt))
 
 
 def write_plots(run, folder) -> list[Path]:
@@ -91,8 +90,7 @@ def write_plots(run, folder) -> list[Path]:
     ax.legend()
     ax.set_title("paths (top view); arrows: platform heading")
     fig.tight_layout()
-    p = folder / "paths.png"
-    fig.savefig(p, dpi=110)
+    p = atomic_write(folder / "paths.png", lambda tmp: fig.savefig(tmp, dpi=110), suffix=".tmp.png")
     plt.close(fig)
     out.append(p)
     return out
