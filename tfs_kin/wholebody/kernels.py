@@ -33,25 +33,11 @@ Array layouts (indices below are module constants):
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
-try:  # pragma: no cover - depends on the environment
-    if os.environ.get("TFS_KIN_NO_JIT"):
-        raise ImportError("TFS_KIN_NO_JIT is set")
-    import numba
-
-    def _jit(fn):
-        return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
-
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    HAVE_NUMBA = False
-
-    def _jit(fn):
-        return fn
-
+from ..ik.kernels import HAVE_NUMBA  # noqa: F401 - re-exported: the tracker asks it
+from ..ik.kernels import _jit as _jit  # one numba set-up for the package (cache on disk, TFS_KIN_NO_JIT)
 
 # ---- P: float constants ------------------------------------------------------------------------------------
 P_DT = 0
