@@ -254,6 +254,18 @@ def check_and_plan(x, y, b0, w0, s0, c, bc, sc, p, consts, plan_b, plan_w, plan_
 
 
 @_jit
+def _zero_speed(x, y, tx, ty, tw, zrel):
+    """The speed below which a wheel counts as at the ICR for the twist (tx, ty, tw): ``zrel`` times the largest
+    wheel speed, measured in the 1-norm ``|tx - tw y_i| + |ty + tw x_i|`` (cheap, and only compared)."""
+    top = 0.0
+    for i in range(x.shape[0]):
+        m = abs(tx - tw * y[i]) + abs(ty + tw * x[i])
+        if m > top:
+            top = m
+    return zrel * top
+
+
+@_jit
 def _line_slopes(x, y, c, e, lam, zrel, slope, free):
     """Heading derivatives ``d beta_i / d lambda = (u_i x b_i) / |u_i|^2`` (rad per unit lambda) along the line
     ``c + lam e`` (``b_i`` = eq 1 applied to ``e``); wheels at the ICR are marked ``free``."""
@@ -261,12 +273,7 @@ def _line_slopes(x, y, c, e, lam, zrel, slope, free):
     tx = c[0] + lam * e[0]
     ty = c[1] + lam * e[1]
     tw = c[2] + lam * e[2]
-    top = 0.0
-    for i in range(n):
-        m = abs(tx - tw * y[i]) + abs(ty + tw * x[i])
-        if m > top:
-            top = m
-    zero = zrel * top
+    zero = _zero_speed(x, y, tx, ty, tw, zrel)
     for i in range(n):
         ux = tx - tw * y[i]
         uy = ty + tw * x[i]
@@ -290,12 +297,7 @@ def _line_steps(x, y, c, e, lam, bp, wp, dt, acc_dt, zrel, d, sig, free):
     tx = c[0] + lam * e[0]
     ty = c[1] + lam * e[1]
     tw = c[2] + lam * e[2]
-    top = 0.0
-    for i in range(n):
-        m = abs(tx - tw * y[i]) + abs(ty + tw * x[i])
-        if m > top:
-            top = m
-    zero = zrel * top
+    zero = _zero_speed(x, y, tx, ty, tw, zrel)
     for i in range(n):
         ux = tx - tw * y[i]
         uy = ty + tw * x[i]
