@@ -69,3 +69,34 @@ def test_heading_bound_is_zero_without_a_turn_and_grows_with_the_turn_rate(setup
     assert 0.0 <= slow < fast
     # a 3 rad/s spin needs far more yaw torque than two centreline drives give: tens of degrees behind
     assert fast > 10.0
+
+
+def _envelope_walk(speed, duration_s):
+    """The envelope's straight synthetic walk (8 s, 66 in, seed 0) cut to its first ``duration_s``."""
+    from tfs_kin.studies.envelope import WalkCase
+    from tfs_kin.studies.follow_motion import subject_motion
+
+    case = WalkCase(variant="2miwd", speed_mps=speed, path="straight", duration_s=8.0)
+    rec = tk.motion.synthetic("curvilinear-walk", height_in=66.0, seed=0, **case.walk_options())
+    cfg = case.follow_config()
+    return subject_motion(rec, cfg.joint, cfg.side, cfg.dt, duration_s), cfg
+
+
+def test_joint_bound_is_set_by_the_first_swing_not_the_nominal_speed(setup):
+    """The envelope's straight-walk joint bound is not monotonic in speed (docs/envelope.md: 13.0 mm at
+    1.2 m/s, 0 at 1.3): a property of the walks, not of the LP. Both solvers find the same optimum, the whole
+    13 mm is already needed in the first 2.4 s (gait initiation: the first swing of the tracked knee), and that
+    swing is faster in the 1.2 m/s walk than in the 1.3 m/s one (the synthetic swing's thigh peak switches
+    between its clearance and its footfall branch)."""
+    robot, geo = setup
+    out = {}
+    for speed in (1.2, 1.3):
+        mot, cfg = _envelope_walk(speed, 2.4)
+        plant = PlanarPlant(robot, dt=cfg.dt, params=cfg.params)
+        b_piqp = feasibility_bound(mot, plant, geo, solver="piqp")["joint_error_x_max_mm"]
+        b_highs = feasibility_bound(mot, plant, geo, solver="highs")["joint_error_x_max_mm"]
+        assert b_piqp == pytest.approx(b_highs, abs=1e-3)  # no solver-tolerance artefact
+        out[speed] = (b_piqp, float(np.gradient(mot.joint[:, 0], mot.t).max()))
+    (b12, v12), (b13, v13) = out[1.2], out[1.3]
+    assert b12 > 10.0 and b13 < 1e-3  # the 1.2 m/s walk's bound, in its first 2.4 s
+    assert v12 > v13 + 0.3  # its first swing is the faster one (3.70 vs 3.14 m/s peak knee speed)

@@ -79,3 +79,25 @@ def test_speed_limited_bound_is_not_below_the_free_one(setup):
     b = feasibility_bound(mot, plant, geo)
     assert b["joint_error_x_speed_limited_max_mm"] >= b["joint_error_x_max_mm"] - 1e-6
     assert b["subject_error_speed_limited_max_mm"] >= b["subject_error_max_mm"] - 1e-6
+
+
+def test_plan_keeps_up_with_a_walker_faster_than_its_speed_share():
+    """The speed share is a preference, not a cap: a 1.4 m/s walker (faster than 0.9 x 1.5 m/s) is followed
+    with the reserve (up to the full limit's octagon) -- with the share as a hard cap the plan's joint error
+    was 37.6 mm (envelope, straight walk at 1.4 m/s, 8 s; the bound is 0.1 mm)."""
+    from tfs_kin.studies.envelope import WalkCase
+    from tfs_kin.studies.follow_bound import _inside_octagon
+
+    case = WalkCase(variant="2miwd", speed_mps=1.4, path="straight", duration_s=8.0)
+    rec = tk.motion.synthetic("curvilinear-walk", height_in=66.0, seed=0, **case.walk_options())
+    cfg = case.follow_config()
+    mot = subject_motion(rec, cfg.joint, cfg.side, cfg.dt, cfg.duration_s)
+    robot = tk.load_tfs("2miwd")
+    plant, geo = PlanarPlant(robot, dt=cfg.dt, params=cfg.params), StationGeometry(robot)
+    pl = preview_plan(mot, plant, geo, margin_m=0.011)
+    speed = np.hypot(pl["vx"], pl["vy"])
+    assert speed.max() > PLAN_SPEED_SHARE * LIMITS.platform_speed_mps  # the reserve is used ...
+    assert _inside_octagon(pl["vx"], pl["vy"], LIMITS.platform_speed_mps, tol=1e-6)  # ... within the limit
+    assert pl["joint_x_mm"] <= 5.0
+    # the reserve is used only where needed: during the stand and the start ramp the share holds
+    assert speed[pl["t"] < 1.0].max() <= PLAN_SPEED_SHARE * LIMITS.platform_speed_mps + 1e-6

@@ -6,9 +6,11 @@ kept between the wings), ONE linear program for the platform (world x, y) and th
 axis, and one for the vertical axis, over the whole motion::
 
     min  t_j + W_S t_s + W_MEAN mean_k |e_j,k| + W_MEAN_S mean_k |e_s,k| + W_LAT mean_k |lat_k|
+         + W_SPEED_RESERVE mean_k r_k
     s.t. |e_j,k| <= t_j   (joint along the image x: e = (j - p) . h - x_bc - a)
          |e_s,k| <= t_s   (chest standoff along the laser line)
-         channel dynamics, |F| <= C u_max, travel, lateral corridor
+         channel dynamics, |F| <= share C u_max, travel, lateral corridor,
+         speed in the octagon of PLAN_SPEED_SHARE x limit + r_k, 0 <= r_k <= the wheels' room
 
 The min-max term keeps the worst error at the bound; the mean terms pick, among the many min-max optima, the
 one that stays close to the subject everywhere (a pure min-max optimum may wander anywhere inside the bound).
@@ -48,8 +50,17 @@ W_LAT = 0.05
 PLAN_FORCE_SHARE = 0.9
 #: the first version's share (``reaction=False``: reproduces its plans)
 FIRST_VERSION_FORCE_SHARE = 0.8
-#: share of the platform speed limit (LIMITS.platform_speed_mps) the plan may use, same reason
+#: share of the platform speed limit (LIMITS.platform_speed_mps) the plan keeps to where it can, same reason.
+#: It is a preference, not a hard cap: the reserve above it (up to the full limit) costs W_SPEED_RESERVE
 PLAN_SPEED_SHARE = 0.9
+#: weight (s) of the mean speed above PLAN_SPEED_SHARE x the limit (m/s; the excess of the octagon rows): 1 m/s
+#: of excess over the whole walk weighs as 1 m of worst joint error, so the plan uses the last 10 % of the
+#: speed only where the subject is faster than the share, and only where the course turns slowly enough that
+#: no wheel would pass LIMITS.drive_speed_mps. Measured (envelope, straight walk at 1.4 m/s, 8 s):
+#: with the share as a hard cap (0.9 x 1.5 = 1.35 m/s) the plan could not keep up with a 1.4 m/s walker and
+#: the joint error was 40.6 mm against a bound of 0.1 mm (plan 37.6 mm). Weight 0.1 s (tried) used the reserve
+#: for the mean error terms too, and the S-curves at 1.4 m/s got worse (S P = 6 m, R = 2 m: 61 -> 117 mm)
+W_SPEED_RESERVE = 1.0
 
 
 def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float = 0.0, reaction: bool = True,
@@ -86,7 +97,8 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
     pc = plant.channels["platform"]
     share = PLAN_FORCE_SHARE if reaction else FIRST_VERSION_FORCE_SHARE
     Fp = share * pc.force_per_volt_n * max(abs(v) for v in pc.saturation_v)
-    vmax = PLAN_SPEED_SHARE * LIMITS.platform_speed_mps
+    vfull = LIMITS.platform_speed_mps
+    vmax = PLAN_SPEED_SHARE * vfull
     Ap, Bp = _zoh(m_tot, pc.damping_n_s_per_m, h)
     lxc = plant.channels["lx"]
     Aa, Ba = _zoh(m_a, lxc.damping_n_s_per_m, h)
@@ -101,12 +113,27 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
         solver = "highs"
     lp = _LP(solver)
     px, py = lp.var(N + 1), lp.var(N + 1)
-    vx, vy = lp.var(N + 1, -vmax, vmax), lp.var(N + 1, -vmax, vmax)
-    # speed inside the octagon |vx|, |vy| <= vmax, |vx +- vy| <= sqrt(2) vmax (within 8 % of the circle)
+    # speed inside the octagon |vx|, |vy| <= vmax + r, |vx +- vy| <= sqrt(2) (vmax + r) (within 8 % of the
+    # circle), the reserve r_k in [0, room_k] penalised (W_SPEED_RESERVE): the full limit is a hard bound
+    vx, vy = lp.var(N + 1, -vfull, vfull), lp.var(N + 1, -vfull, vfull)
+    # the reserve only where every wheel has room for it: wheel i at (x_i, y_i) in base_link moves at
+    # (v - w y_i, w x_i) when the platform moves at v along the course turning at w (the course's yaw rate), so
+    # its speed stays within LIMITS.drive_speed_mps D for v <= sqrt(D^2 - (w x_i)^2) - |w y_i|: in a turn the
+    # outer wheel reaches D before the platform reaches its own limit. The first version (reaction=False) had
+    # the share as a hard cap
+    w_course = np.abs(np.gradient(yaw, h))[:, None]
+    wx, wy = plant.wheels[None, :, 0] * w_course, plant.wheels[None, :, 1] * w_course
+    v_wheels = (np.sqrt(np.maximum(LIMITS.drive_speed_mps**2 - wx**2, 0.0)) - np.abs(wy)).min(axis=1)
+    room = np.clip(v_wheels - vmax, 0.0, vfull - vmax)
+    vr = lp.var(N + 1, 0.0, room if reaction else 0.0)
+    for v in (vx, vy):
+        for sgn in (1.0, -1.0):
+            lp.add_ub(np.stack([v, vr], axis=1), np.tile([sgn, -1.0], (N + 1, 1)), np.full(N + 1, vmax))
+    r2 = math.sqrt(2.0)
     for sgn in (1.0, -1.0):
         for sv in (1.0, -1.0):
-            lp.add_ub(np.stack([vx, vy], axis=1), np.tile([sgn, sgn * sv], (N + 1, 1)),
-                      np.full(N + 1, math.sqrt(2.0) * vmax))
+            lp.add_ub(np.stack([vx, vy, vr], axis=1), np.tile([sgn, sgn * sv, -r2], (N + 1, 1)),
+                      np.full(N + 1, r2 * vmax))
     Fx, Fy = lp.var(N, -Fp, Fp), lp.var(N, -Fp, Fp)
     a_lo, a_hi = geo.axis_lo[1] + margin_m, geo.axis_hi[1] - margin_m
     a = va = rx = None
@@ -143,7 +170,8 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
     lp.add_ub(cols, np.stack([-nx, -ny, -one], axis=1), -lat0)
     lp.add_ub(cols, np.stack([nx, ny, -one], axis=1), lat0)
     x = _solve(lp, {tj[0]: 1.0, ts[0]: W_S if joint_cap_m is None else W_S_CAPPED, sl[0]: 10.0},
-               [(ej, W_MEAN / (N + 1)), (es, W_MEAN_S / (N + 1)), (el, W_LAT / (N + 1))])
+               [(ej, W_MEAN / (N + 1)), (es, W_MEAN_S / (N + 1)), (el, W_LAT / (N + 1)),
+                (vr, W_SPEED_RESERVE / (N + 1))])
 
     # vertical axis under the joint height
     lzc = plant.channels["lz"]
