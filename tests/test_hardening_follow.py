@@ -128,3 +128,20 @@ def test_random_corruption_of_the_follow_loop(seed, nan_p, spike_p, drop_p, jump
     with pytest.MonkeyPatch.context() as mp:  # fresh wrappers for every example
         _corrupt(mp, seed, nan_p, spike_p, drop_p, jump_p)
         _check_every_tick(_run("station"))
+
+
+@pytest.mark.parametrize("fault", ["estop", "remote-estop", "bumper", "sonar", "watchdog", "misalign", "beam-leak"])
+def test_every_injected_fault_stops_the_follow_loop_within_the_tick(fault):
+    """Issue 10: each fault, injected into the follow study itself, disables the drives and the x-ray on the tick
+    it is injected at, keeps them off, and is in the JSON (events and inputs)."""
+    run = run_follow(FollowConfig(activity="gait", duration_s=1.0, controller="station", bound=False),
+                     inject=[f"{fault}@0.5"])  # fmt: skip
+    d = run.result.to_dict()
+    (ev,) = [e for e in d["events"] if e["fault"] == fault]
+    assert ev["drives_disabled_at"] == pytest.approx(0.5) and ev["xray_off_at"] == pytest.approx(0.5)
+    assert d["inputs"]["inject"] == [f"{fault}@0.5"]
+    t = run.series["t"]
+    after = t >= 0.5 - 1e-9
+    assert run.series["drives_enabled"][~after].all() and run.series["xray_on"][~after].all()
+    assert not run.series["drives_enabled"][after].any() and not run.series["xray_on"][after].any()
+    assert np.all(run.series["u_drive"][after] == 0.0) and np.all(run.series["u_axes"][after] == 0.0)

@@ -560,6 +560,9 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     inputs.update(controller_used=controller_used, recording=getattr(rec, "name", None),
                   torso_source=mot.torso_source, joint_name=mot.joint_name, duration_s=mot.duration_s,
                   loop_wall_s=loop_wall, plan_wall_s=plan_wall, bound_wall_s=bound_wall)
+    if inject:  # as the linear and pitch studies report them
+        inputs["inject"] = [i if isinstance(i, str) else (f"{i.fault}@{i.t_s:g}" if hasattr(i, "fault")
+                                                          else f"{i[0]}@{float(i[1]):g}") for i in inject]  # fmt: skip
     events = supervisor.event_dicts() if supervisor is not None else None
     result = StudyResult("follow", inputs, metrics, wall, simulated_s=mot.duration_s, events=events, extra=extra)
     return FollowRun(result, series, mot, cfg, robot)
