@@ -17,9 +17,11 @@ One way for data to flow, one tick at a time (1 kHz by default):
    extrapolation is put into ``delta``'s state and Ruckig brings ``delta`` back to rest at 0, jerk-limited. The
    reference is thus continuous in position and velocity with bounded acceleration and jerk, and it does not
    lag (a position-only Ruckig target arrives at rest, which lags a moving target by its braking distance);
-6. **SteeringLimiter** (:mod:`tfs_kin.wheels`): the platform twist (reference + bounded pose feedback) to rate-
-   and acceleration-limited, rigid-body-consistent steer angles, at the controller rate (``steering="icr"``:
-   the exact ICR inverse instead, rate-limited by the plant's steering servos);
+6. **SteeringLimiter** (:mod:`tfs_kin.wheels`, ``steering="limiter"``): the platform twist (reference, with
+   the preview plan's velocity ``steer_lead_s`` ahead, + bounded pose feedback) to rate- and
+   acceleration-limited, rigid-body-consistent steer angles on every tick of the period, which reach the
+   plant's steering servos unchanged; ``steering="icr"`` (default): the exact ICR inverse once per controller
+   period, rate-limited by the plant's steering servos;
 7. **servos + plant** (:class:`tfs_kin.plant.PlanarPlant`): the platform servo computes the generalized force
    of a critically damped error response (feed-forward of the reference acceleration and of the damping) and
    pushes it along the twists the present steer angles admit with the least wheel force; the axes get a PD with
@@ -128,11 +130,20 @@ class FollowConfig:
     #: accelerations' reaction forward in the platform servo, and track the plan without the causal controllers'
     #: Ruckig blend (docs/follow.md, "Closing the gap"). False: the first version (one-way coupling, blend)
     preview_reaction: bool = True
-    #: "limiter": tfs_kin.wheels.SteeringLimiter at the controller rate; "icr": the exact ICR inverse, steering
-    #: rate limited by the plant's servos only. Default "icr": with the limiter of this build the steering lags
-    #: the requested twist by 0.3-0.5 s and the pose loop through it oscillates (CMU 16_15 straight walk:
-    #: joint error 2205 mm with the limiter, 73 mm with the ICR inverse; docs/follow.md, "Diagnosis")
+    #: "limiter": tfs_kin.wheels.SteeringLimiter on every 1 kHz tick (rate- and acceleration-limited steering);
+    #: "icr": the exact ICR inverse once per controller period, rate limited by the plant's servos only.
+    #: Default "icr": measured on the six motions of docs/follow.md ("Steering through the limiter"), the
+    #: limiter is better on the straight walks (gait 3.2 vs 3.7 mm) but worse in the turns (CMU 90 degree turn
+    #: 27.2 vs 25.9 mm, curvilinear walk 10.6 vs 6.1 mm) and trips the interlocks in the Camargo U-turn
     steering: str = "icr"
+    #: ``steering="limiter"`` with the preview controller: the twist the limiter is given carries the plan's
+    #: velocity this far ahead (s) while the pose feedback stays at the present tick. 0.15 s: the best of the
+    #: measured 0 / 0.03 / 0.08 / 0.12 / 0.15 / 0.2 / 0.25 / 0.3 / 0.35 s (docs/follow.md)
+    steer_lead_s: float = 0.15
+    #: ``steering="limiter"``: keep the kernel's steering-impulse slowing (STEER_IMPULSE_ACCEL_MPS2). False
+    #: (default): the limiter's commands reach the plant as they are, so the plant's steer angles keep the
+    #: limiter's rate and acceleration limits on every tick (a slowed or held step would break them)
+    steer_impulse_limit: bool = False
     #: preview controller: cap the plan's joint error (image x, mm) and minimise the subject error within it
     #: (the Pareto point of the bound, docs/follow.md "Both goals at once"); None: the default objective
     preview_joint_cap_mm: float | None = None
@@ -147,6 +158,7 @@ class FollowConfig:
         choice(self.steering, "steering", ("limiter", "icr"))
         finite_scalar(self.dt, "dt", positive=True)
         finite_scalar(self.controller_hz, "controller_hz", positive=True)
+        finite_scalar(self.steer_lead_s, "steer_lead_s", nonnegative=True)
         if self.duration_s is not None:
             finite_scalar(self.duration_s, "duration_s", positive=True)
         if self.preview_joint_cap_mm is not None:
@@ -331,14 +343,19 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     bvmax, bamax, bjmax = 0.99 * np.array(vmax), 0.99 * np.array(amax), np.array(jmax)
     blend = OnlineSmoother(7, dt, max_velocity=vmax, max_acceleration=amax, max_jerk=jmax,
                            initial_position=[0.0] * 7, synchronization="none")
-    limiter = SteeringLimiter(icr, dt=period * dt)
+    use_limiter = cfg.steering == "limiter"
+    # the limiter runs at the plant's tick (1 kHz): its acceleration-limited angles are what the steering servos
+    # follow; the ICR inverse runs once per controller period
+    lim_dt = dt if use_limiter else period * dt
+    limiter = SteeringLimiter(icr, dt=lim_dt)
     limiter.reset(plant.steer)
     angles = plant.steer.copy()
-    for _ in range(int(2.0 / (period * dt))):  # bring the limiter up to the initial motion (it starts at rest)
+    for _ in range(int(2.0 / lim_dt)):  # bring the limiter up to the initial motion (it starts at rest)
         _, ach = limiter.step(tw0)
         if abs(ach[0] - tw0[0]) + abs(ach[1] - tw0[1]) + abs(ach[2] - tw0[2]) < 1e-9:
             break
-    lim_step = limiter.step if cfg.steering == "limiter" else None
+    lim_step = limiter.step if use_limiter else None
+    lead = int(round(cfg.steer_lead_s / dt))
     fallback_ticks = 0
 
     # --- servo gains (seed eqs 19, 27, 38) and feed-forward masses -----------------------------------
@@ -367,7 +384,8 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     lp[FK.LP_PD_KP], lp[FK.LP_PD_KD], lp[FK.LP_FF] = pd_kp, pd_kd, float(feedforward)
     lp[FK.LP_BIAS_COMP], lp[FK.LP_POSE_SAT_M], lp[FK.LP_POSE_SAT_RAD] = float(BIAS_COMPENSATION), POSE_ERR_SAT_M, \
         POSE_ERR_SAT_RAD
-    lp[FK.LP_STEER_STEP], lp[FK.LP_JUMP_MAX] = steer_step, STEER_IMPULSE_ACCEL_MPS2 * dt
+    jump_max = STEER_IMPULSE_ACCEL_MPS2 * dt if (not use_limiter or cfg.steer_impulse_limit) else math.inf
+    lp[FK.LP_STEER_STEP], lp[FK.LP_JUMP_MAX] = steer_step, jump_max
     lp[FK.LP_HOLD_JUMP], lp[FK.LP_HOLD_MAX], lp[FK.LP_PREVIEW] = STEER_HOLD_JUMP_MPS, hold_max, float(pre_P is not None)
     lp[FK.LP_PD_SX : FK.LP_PD_SZ + 1] = pd_scale
     axp = axis_servo.params()
@@ -453,24 +471,19 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             BP = BV = BA = zero_blend[: k1 - k0]
         else:
             BP, BV, BA = np.array([blend.update(zero7) for _ in range(k1 - k0)]).transpose(1, 0, 2).copy()
-        # 6. steering at the controller rate, for the twist of this tick
-        if preview:
-            kk = min(k0 + 1, K - 1)
-            r_p, r_v = pre_P[kk] + BP[0], pre_V[kk] + BV[0]
-        else:
-            r_p, r_v = plan_p + plan_v * (tau + dt) + BP[0], plan_v + BV[0]
-        tw = tuple(FK.twist_command(plant.q, r_p, r_v, lp, wheels)[0])
+        # 6. steering: the limiter on every tick of the period (1 kHz), else the ICR inverse once per period
         if lim_step is not None:
-            states, _ = lim_step(tw)
-            angles = states.angles
-            if not np.isfinite(angles).all():
-                # safe fallback: the exact ICR inverse (flipped to the nearer heading); counted
-                angles = _icr_flip(icr, tw, plant.steer)[0]
-                limiter.reset(angles)
-                fallback_ticks += 1
+            angles, nfb = _limited_steering(lim_step, limiter, icr, plant, k0, k1, K, lead, preview, pre_P, pre_V,
+                                            plan_p, plan_v, tau, BP, BV, lp, wheels, dt)
+            fallback_ticks += nfb
         else:
-            angles = _icr_flip(icr, tw, plant.steer)[0]
-        angles = np.ascontiguousarray(angles, dtype=float)
+            if preview:
+                kk = min(k0 + 1, K - 1)
+                r_p, r_v = pre_P[kk] + BP[0], pre_V[kk] + BV[0]
+            else:
+                r_p, r_v = plan_p + plan_v * (tau + dt) + BP[0], plan_v + BV[0]
+            tw = tuple(FK.twist_command(plant.q, r_p, r_v, lp, wheels)[0])
+            angles = np.tile(_icr_flip(icr, tw, plant.steer)[0], (k1 - k0, 1))
         # 7.-9. the ticks of this period, compiled; 8. the supervisor is asked on every tick with that tick's
         # encoder readings. Its verdict is assumed unchanged over the period and checked tick by tick
         # afterwards; where it changed, the period is re-run from its start up to that tick with the new
@@ -483,8 +496,8 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             drives = np.full(m, guess[0])
             brakes = np.full(m, guess[1])
             off = kk - k0
-            FK.run_ticks(kk, k1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP[off:], BV[off:], BA[off:], angles,
-                         drives, brakes, lp, M_p, couple, axp, cnt, *records, *pstate)
+            FK.run_ticks(kk, k1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP[off:], BV[off:], BA[off:],
+                         angles[off:], drives, brakes, lp, M_p, couple, axp, cnt, *records, *pstate)
             changed = None
             if batch_supervisor:  # the default supervisor: one call per period (quiet ticks vectorised)
                 enc = np.vstack([ax_prev, S_axes[kk : k1 - 1]])
@@ -513,7 +526,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             cnt[:] = cnt0
             drives[changed], brakes[changed] = guess
             FK.run_ticks(kk, kk + changed + 1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP[off:], BV[off:],
-                         BA[off:], angles, drives, brakes, lp, M_p, couple, axp, cnt, *records, *pstate)
+                         BA[off:], angles[off:], drives, brakes, lp, M_p, couple, axp, cnt, *records, *pstate)
             kk += changed + 1
         # the reference of the last tick (the causal controllers plan from it)
         jl = k1 - 1 - k0
@@ -566,6 +579,44 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     events = supervisor.event_dicts() if supervisor is not None else None
     result = StudyResult("follow", inputs, metrics, wall, simulated_s=mot.duration_s, events=events, extra=extra)
     return FollowRun(result, series, mot, cfg, robot)
+
+
+def _limited_steering(lim_step, limiter, icr, plant, k0, k1, K, lead, preview, pre_P, pre_V, plan_p, plan_v, tau,
+                      BP, BV, lp, wheels, dt):
+    """Steer angles (k1-k0, n) of the ticks ``k0 .. k1-1`` from :class:`tfs_kin.wheels.SteeringLimiter` run at
+    the tick rate, and the number of ticks on which it fell back to the ICR inverse.
+
+    Tick ``k`` gets the twist of :func:`.follow_kernel.twist_command` for that tick's reference (the preview
+    plan at ``k+1``, its velocity ``lead`` ticks ahead; or the causal plan extrapolated), with the pose feedback
+    evaluated on the platform pose predicted from the period's start at the present body twist,
+    ``x(k) = x(k0) + R(yaw) nu_xy (k - k0) dt``, ``yaw(k) = yaw(k0) + wz (k - k0) dt``: the plant's ticks of the
+    period run compiled after the steering is fixed, so the measured pose of tick k is not yet known.
+    """
+    m = k1 - k0
+    out = np.empty((m, plant.n))
+    q, nu = plant.q, plant.nu
+    yaw0 = math.atan2(q[3], q[2])
+    c0, s0 = math.cos(yaw0), math.sin(yaw0)
+    vwx, vwy = c0 * nu[0] - s0 * nu[1], s0 * nu[0] + c0 * nu[1]
+    qk = np.empty(4)
+    fallbacks = 0
+    for j in range(m):
+        h = j * dt
+        yaw = yaw0 + nu[2] * h
+        qk[0], qk[1], qk[2], qk[3] = q[0] + vwx * h, q[1] + vwy * h, math.cos(yaw), math.sin(yaw)
+        if preview:
+            kk = min(k0 + j + 1, K - 1)
+            r_p, r_v = pre_P[kk] + BP[j], pre_V[min(kk + lead, K - 1)] + BV[j]
+        else:
+            r_p, r_v = plan_p + plan_v * (tau + (j + 1) * dt) + BP[j], plan_v + BV[j]
+        tw = tuple(FK.twist_command(qk, r_p, r_v, lp, wheels)[0])
+        ang = lim_step(tw)[0].angles
+        if not np.isfinite(ang).all():  # safe fallback: the exact ICR inverse (nearer heading); counted
+            ang = _icr_flip(icr, tw, out[j - 1] if j else plant.steer)[0]
+            limiter.reset(ang)
+            fallbacks += 1
+        out[j] = ang
+    return out, fallbacks
 
 
 def _make_supervisor(supervisor, inject):

@@ -76,8 +76,9 @@ def run_ticks(k0, k1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP, BV, BA, a
 
     ``plan_p``/``plan_v`` (7,) and ``t_plan``: the causal controllers' plan, extrapolated linearly; with
     ``lp[LP_PREVIEW]`` the preview tables ``pre_P/V/A`` (K, 7) are read instead. ``BP/BV/BA`` (k1-k0, 7): the
-    Ruckig blend of these ticks. ``angles`` (n,): the steering command of the controller tick. ``drives`` /
-    ``brakes`` (k1-k0,): the supervisor's verdicts (drives off -> zero voltages and, with brakes, the hold).
+    Ruckig blend of these ticks. ``angles`` (k1-k0, n): the steering command of each tick (one row repeated
+    for the ICR inverse at the controller rate; the SteeringLimiter's 1 kHz commands with ``steering="limiter"``).
+    ``drives`` / ``brakes`` (k1-k0,): the supervisor's verdicts (drives off -> zero voltages; brakes: the hold).
     ``M_p`` (3, 7): the platform's rows of the mass matrix (feed-forward masses; with ``lp[LP_AXIS_FF]`` the
     axes' planned accelerations are fed forward through its last four columns).
     """
@@ -162,11 +163,11 @@ def run_ticks(k0, k1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP, BV, BA, a
             ua = ua * 0.0
             st[PK.ST_BRAKE] = 1.0 if brakes[j] else 0.0
         # steering slowed where its lateral tyre impulse would kick the axis pairs apart (docs/follow.md)
-        cmd = angles.copy()
+        cmd = angles[j].copy()
         dst = np.empty(n)
         moving = False
         for i in range(n):
-            dst[i] = min(max(wrap(angles[i] - steer[i]), -steer_step), steer_step)
+            dst[i] = min(max(wrap(angles[j, i] - steer[i]), -steer_step), steer_step)
             moving = moving or dst[i] != 0.0
         if moving:
             cand = steer + dst
