@@ -56,6 +56,10 @@ def test_remainder_is_bit_exact():
 
 
 def test_axis_box_qp_kernel_equals_reference(tfs):
+    """The 2-variable re-solve (platform twist fixed by the wheels): the compiled kernel equals the Python
+    reference to 1e-15, and both are the exact box-QP optimum (DAQP to 1e-9) on random box QPs."""
+    import daqp
+
     trk = WholeBodyTracker(tfs, dt=DT, steering=False)
     rng = np.random.default_rng(5)
     for _ in range(300):
@@ -71,6 +75,10 @@ def test_axis_box_qp_kernel_equals_reference(tfs):
         g1 = g[4] + H[4, 0] * tw[0] + H[4, 1] * tw[1] + H[4, 2] * tw[2]
         got = K.axes_box_qp(H[3, 3], H[3, 4], H[4, 4], g0, g1, lo[3], lo[4], hi[3], hi[4])
         assert got == pytest.approx(ref, abs=1e-15)
+        exact, _, flag, _ = daqp.solve(np.ascontiguousarray(H[3:, 3:]), g[3:] + H[3:, :3] @ tw, np.zeros((0, 2)),
+                                       hi[3:], lo[3:], np.zeros(2, dtype=np.int32))  # fmt: skip
+        assert flag == 1
+        assert np.allclose(ref, exact, atol=1e-9)
 
 
 def _random_run(tfs, rng, n, steering, solver="daqp"):

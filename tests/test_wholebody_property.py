@@ -152,27 +152,6 @@ def test_tracker_rollouts_random_moving_targets_respect_limits(tfs, steering):
     assert worst["pacc"] <= 1.0 + 1e-6
 
 
-def test_axis_resolve_is_the_exact_box_qp(tracker):
-    """The 2-variable re-solve (platform twist fixed by the wheels) equals DAQP on random box QPs."""
-    import daqp
-
-    rng = np.random.default_rng(8)
-    for _ in range(300):
-        m = rng.normal(size=(5, 5))
-        H = m @ m.T + 0.1 * np.eye(5)
-        g = rng.normal(size=5)
-        lo = rng.uniform(-1.0, 0.0, 5)
-        hi = lo + rng.uniform(0.01, 1.0, 5)
-        tracker._zlo[:], tracker._zhi[:] = lo, hi
-        twist = rng.normal(size=3)
-        got = tracker._solve_axes(H, g, np.zeros(5), tuple(twist))
-        ga = g[3:] + H[3:, :3] @ twist
-        ref, _, flag, _ = daqp.solve(np.ascontiguousarray(H[3:, 3:]), ga, np.zeros((0, 2)), hi[3:], lo[3:],
-                                     np.zeros(2, dtype=np.int32))
-        assert flag == 1
-        assert np.allclose(got, ref, atol=1e-9)
-
-
 def _random_starts(rng, trk, n):
     """n random reachable tracker states, vectorised: axis velocities (40 % within 2 % of the speed limit) and
     positions from which those velocities can still stop inside the travel (30 % exactly on that braking
