@@ -13,7 +13,7 @@ from tfs_kin.studies import envelope as E
 
 SPEEDS, RADII = (0.8, 1.4), ("inf", 2)
 GRID_ARGS = ["--speeds", *map(str, SPEEDS), "--radii", *map(str, RADII), "--s-curves", "--variants", "2miwd",
-             "--duration", "4", "--jobs", "1", "--no-progress"]
+             "--duration", "7", "--jobs", "1", "--no-progress"]
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +124,7 @@ def test_cli_grid_end_to_end(envelope_run):
         assert met["bound_joint_error_max_mm"] <= met["joint_error_max_mm"] + 1e-6
         # the curve window is a part of the walk: its errors are within the whole walk's, judged the same way
         cw = d["envelope"]["curve"]
-        assert 0.0 < cw["t_start_s"] < cw["t_end_s"] <= 4.0
+        assert 0.0 < cw["t_start_s"] < cw["t_end_s"] <= 7.0
         assert cw["joint_error_max_mm"] <= met["joint_error_max_mm"] + 1e-9
         assert cw["subject_error_max_mm"] <= met["subject_error_max_mm"] + 1e-9
         assert r["curve_pass"] is (cw["joint_error_max_mm"] <= 20.0 and cw["subject_error_max_mm"] <= 150.0
@@ -180,7 +180,7 @@ def test_cli_bad_input(tmp_path, capsys):
     assert_one_line_error(["envelope", "--radii", "0.1", "--out", out], capsys, contains="radii")
     assert_one_line_error(["envelope", "--variants", "3miwd", "--out", out], capsys, contains="variant")
     assert_one_line_error(["envelope", "--duration", "nan", "--out", out], capsys, contains="duration")
-    assert_one_line_error(["envelope", "--joint-max-mm", "-5", "--duration", "4", "--speeds", "1", "--radii",
+    assert_one_line_error(["envelope", "--joint-max-mm", "-5", "--duration", "7", "--speeds", "1", "--radii",
                            "2", "--s-curves", "--variants", "2miwd", "--out", out], capsys, contains="joint_max")
     assert_one_line_error(["envelope", "--jobs", "0", "--out", out], capsys, contains="jobs")
     assert_one_line_error(["envelope", "--s-curves", "6x2", "--out", out], capsys, prefix="tfs-kin envelope: error:")

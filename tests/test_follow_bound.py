@@ -82,21 +82,22 @@ def _envelope_walk(speed, duration_s):
     return subject_motion(rec, cfg.joint, cfg.side, cfg.dt, duration_s), cfg
 
 
-def test_joint_bound_is_set_by_the_first_swing_not_the_nominal_speed(setup):
-    """The envelope's straight-walk joint bound is not monotonic in speed (docs/envelope.md: 13.0 mm at
-    1.2 m/s, 0 at 1.3): a property of the walks, not of the LP. Both solvers find the same optimum, the whole
-    13 mm is already needed in the first 2.4 s (gait initiation: the first swing of the tracked knee), and that
-    swing is faster in the 1.2 m/s walk than in the 1.3 m/s one (the synthetic swing's thigh peak switches
-    between its clearance and its footfall branch)."""
+def test_straight_walk_joint_bound_follows_the_walking_speed(setup):
+    """The envelope's straight-walk joint bound during gait initiation (first 3 s) is ~0 at 1.2 and 1.3 m/s,
+    and both solvers agree. The first version of the synthetic start (1.2 s ramp) gave 13.0 mm at 1.2 m/s and
+    0 at 1.3: its first swing of the tracked knee was faster in the slower walk (3.70 vs 3.14 m/s) because
+    the start leg stayed planted through the speed ramp. With the start calibrated to the recorded walks and
+    the cadence leading the speed (tfs_kin.motion.synthetic) the peak knee speed grows with the walking
+    speed, as it should."""
     robot, geo = setup
     out = {}
     for speed in (1.2, 1.3):
-        mot, cfg = _envelope_walk(speed, 2.4)
+        mot, cfg = _envelope_walk(speed, 3.0)
         plant = PlanarPlant(robot, dt=cfg.dt, params=cfg.params)
         b_piqp = feasibility_bound(mot, plant, geo, solver="piqp")["joint_error_x_max_mm"]
         b_highs = feasibility_bound(mot, plant, geo, solver="highs")["joint_error_x_max_mm"]
         assert b_piqp == pytest.approx(b_highs, abs=1e-3)  # no solver-tolerance artefact
         out[speed] = (b_piqp, float(np.gradient(mot.joint[:, 0], mot.t).max()))
     (b12, v12), (b13, v13) = out[1.2], out[1.3]
-    assert b12 > 10.0 and b13 < 1e-3  # the 1.2 m/s walk's bound, in its first 2.4 s
-    assert v12 > v13 + 0.3  # its first swing is the faster one (3.70 vs 3.14 m/s peak knee speed)
+    assert b12 < 0.5 and b13 < 0.5
+    assert v13 > v12 + 0.1  # the faster walk swings the knee faster (2.58 vs 2.29 m/s measured)

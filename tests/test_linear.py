@@ -66,20 +66,21 @@ def test_mimo_alignment_and_vertical_decoupled():
 
 
 def test_every_run_is_supervised_and_a_trip_stops_the_drives():
-    """Issue 10: no injection needed. The seed's MIMO walk at the synthetic subject's speed drives the axes past the
-    soft travel limit (the linear model has no end stops), so the supervisor trips: drives at 0 V from that tick,
-    the event in the JSON, the trip time in the metrics, and the unsupervised run kept beside for comparison."""
+    """Issue 10: no injection needed. On the identified platform (top speed 0.57 m/s) the seed's MIMO walk at the
+    synthetic subject's speed (1.31 m/s) falls behind and the axes run past the soft travel limit (the linear
+    model has no end stops), so the supervisor trips: drives at 0 V from that tick, the event in the JSON, the
+    trip time in the metrics, and the unsupervised run kept beside for comparison."""
     quiet = linear.run("platform-walk", "coupled", "walk-calibrated")
     assert quiet.events == [] and quiet.metrics["safety_trip_s"] is None
     assert "unsupervised_metrics" not in quiet.extra
-    r = linear.run("gait", "coupled", "walk-calibrated")
+    r = linear.run("gait", "coupled", "identified")
     d = r.to_dict()
     trip = d["metrics"]["safety_trip_s"]
     assert trip is not None and 0.0 < trip < r.simulated_s
     first = min(d["events"], key=lambda e: e["drives_disabled_at"])
     assert first["drives_disabled_at"] == pytest.approx(trip) and first["xray_off_at"] == pytest.approx(trip)
     assert first["fault"] in ("soft-limit", "misalign")
-    sim, _, _ = linear.simulate("gait", "coupled", "walk-calibrated")
+    sim, _, _ = linear.simulate("gait", "coupled", "identified")
     braked, _ = linear.supervised(sim, ())
     k = int(np.searchsorted(braked.t, trip))
     assert np.all(braked.u[k:] == 0.0) and np.array_equal(braked.y[:k], sim.y[:k])

@@ -32,6 +32,9 @@ SQUATS = tuple(f"ui-prmd/{d}/Positions/m01_{e}_positions.txt" for d, e in (
     ("Kinect", "s01_e01"), ("Kinect", "s01_e02"), ("Kinect", "s02_e01"), ("Kinect", "s02_e02"), ("Vicon", "s01_e01"),
 ))  # fmt: skip
 STAIRS = "cmu-mocap-stairs/83_29.bvh"
+#: walks that start from or stop at a standstill on level ground, with the changes that count (83_29 stops on
+#: the stairs, not on the level)
+STARTS_STOPS = ((STAIRS, ("start",)), ("camargo2021-via-addbiomechanics/levelground_ccw_fast_01_01.trc", ("start", "stop")))
 
 
 def comparison(folder, heights=HEIGHTS_IN, seed: int = 0) -> list[dict]:
@@ -53,6 +56,16 @@ def comparison(folder, heights=HEIGHTS_IN, seed: int = 0) -> list[dict]:
         ("knee_relative_accel_mps2", "m/s^2"),
     ):
         row(f"gait {key}", unit, {h: gait[h][key] for h in heights}, [w[key] for w in walks], "5 walks (CMU, Camargo)")
+    changes = [c["t_10_90_s"] for p, kinds in STARTS_STOPS for c in stats.speed_changes(load(folder / p))
+               if c["kind"] in kinds]
+    row(
+        "walk start / stop: 10-90 % speed change",
+        "s",
+        {h: float(np.mean([c["t_10_90_s"] for c in stats.speed_changes(synthetic("gait", height_in=h, seed=seed))]))
+         for h in heights},
+        changes,
+        "CMU 83_29 start, Camargo start and stop",
+    )  # fmt: skip
     thigh = [stats.segment_lengths(load(folder / p))["thigh_left"]["median_m"] for p in WALKS]
     row(
         "thigh length",

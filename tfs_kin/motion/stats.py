@@ -145,6 +145,58 @@ def walk_stats(rec: Recording, moving_fraction: float = 0.5) -> dict[str, float]
     return out
 
 
+def speed_changes(rec: Recording, cutoff_hz: float = 1.0, rest_fraction: float = 0.1) -> list[dict[str, float]]:
+    """Starts from and stops to a standstill of a walk: each 10-90 % change of the horizontal pelvis speed.
+
+    The speed (pelvis low-passed at ``cutoff_hz``, 1 Hz: the stride-frequency surge filtered out) is split at
+    its 50 % crossings of the peak; a start is counted when the speed before it falls below ``rest_fraction``
+    of the peak that follows it (a standstill), a stop when it falls to that fraction after its peak. Each
+    entry: ``kind`` ("start" / "stop"), ``peak_mps``, ``t_10_90_s`` (time from 10 % to 90 % of the peak, or
+    from 90 % to 10 % for a stop) and ``mean_accel_mps2`` (0.8 peak / that time). A walk that starts or ends
+    in motion (most CMU trials) has none.
+    """
+    rec = _ready(rec)
+    t = rec.time
+    ps = _smooth(rec.joint("pelvis")[:, :2], rec.rate_hz, cutoff_hz)
+    speed = np.linalg.norm(np.gradient(ps, t, axis=0), axis=1)
+    top = float(np.max(speed))
+    if top <= 0.0:
+        return []
+    above = speed > 0.5 * top
+    edges = np.flatnonzero(np.diff(above.astype(np.int8)))
+    bounds = np.concatenate([[0], edges + 1, [speed.size]])
+    out = []
+    for e in edges:
+        rising = bool(above[e + 1])
+        # the plateau this change belongs to: the segment after a rise, before a fall
+        seg = next((a, b) for a, b in zip(bounds[:-1], bounds[1:]) if (a == e + 1 if rising else b == e + 1))
+        peak = float(np.max(speed[seg[0] : seg[1]]))
+        lo, hi = rest_fraction * peak, 0.9 * peak
+        if rising:
+            i10 = e
+            while i10 > 0 and speed[i10] > lo:
+                i10 -= 1
+            if speed[i10] > lo:
+                continue  # the walk starts in motion
+            i90 = e
+            while i90 < speed.size - 1 and speed[i90] < hi:
+                i90 += 1
+            dt = t[i90] - t[i10]
+        else:
+            i10 = e
+            while i10 < speed.size - 1 and speed[i10] > lo:
+                i10 += 1
+            if speed[i10] > lo:
+                continue  # the walk ends in motion
+            i90 = e
+            while i90 > 0 and speed[i90] < hi:
+                i90 -= 1
+            dt = t[i10] - t[i90]
+        out.append({"kind": "start" if rising else "stop", "peak_mps": peak, "t_10_90_s": float(dt),
+                    "mean_accel_mps2": float(0.8 * peak / max(dt, 1e-9))})
+    return out
+
+
 def rise_stats(rec: Recording, joint: str = "pelvis") -> dict[str, float]:
     """Vertical excursion of ``joint`` (m): ``rise_m`` = late max - early min (sit-to-stand, step up),
     ``drop_m`` = start height - min (squat), ``peak_vertical_speed_mps``, and the time of the 50 % crossing."""

@@ -148,6 +148,9 @@ _PEAK_KNEE_U = 0.72
 _PEAK_HIP_U = 0.85
 _HIP_RETRACT_RAD = math.radians(3.0)
 _SWING_CLEARANCE_M = 0.01
+#: the cadence reaches its steady value in this fraction of the speed ramp (and starts falling this long
+#: before the walk ends); assumption: the step rate settles within the first two steps of gait initiation
+_CADENCE_LEAD = 0.5
 #: how far an angle-driven swing may dip below the ankle's floor height before it is rejected (m): the
 #: clamped splines may land a few hundredths of a millimetre low
 _FLOOR_TOL_M = 5e-4
@@ -315,6 +318,12 @@ def _walk(t, body, rng, opts):
     stand, ramp = opts["stand_s"], opts["ramp_s"]
     T = t[-1]
     r = _ramp(t, stand, stand + ramp) * (1.0 - _ramp(t, T - stand - ramp, T - stand))
+    # cadence leads the speed: a person starting to walk reaches a near-normal step rate within the first
+    # steps while the step length grows (and keeps stepping while slowing to a stop). With the cadence tied to
+    # the speed the start leg stayed planted through the whole speed ramp and the hip ran past it until the leg
+    # locked straight (knee-to-pelvis acceleration 80-90 m/s^2 at ramps of 1.4-1.8 s, measured)
+    lead = _CADENCE_LEAD * ramp
+    rc = _ramp(t, stand, stand + lead) * (1.0 - _ramp(t, T - stand - lead, T - stand))
     # path on a fine arc-length grid
     length = v0 * T + 2.0
     ds = 0.005
@@ -344,7 +353,9 @@ def _walk(t, body, rng, opts):
     psi = np.interp(s, s_grid, psi_s)
     pxy = np.stack([np.interp(s, s_grid, x_s), np.interp(s, s_grid, y_s)], axis=1)
     amp = np.sqrt(np.clip(v_eff / v0, 0.0, 1.0))  # step length ~ sqrt(speed)
-    freq = f0 * amp
+    # step rate ~ sqrt(speed) along the path, but ramped by the cadence profile (comment above)
+    v_course = np.interp(s, s_grid, v_path)
+    freq = f0 * np.sqrt(np.clip(np.maximum(rc, r) * v_course / v0, 0.0, 1.0))
     phase_l = cumulative_trapezoid(freq, t, initial=0.0)
     stride = np.where(freq > 1e-9, v_eff / np.maximum(freq, 1e-9), 0.0)
     fwd, left = _heading_frame(psi)
@@ -367,9 +378,12 @@ def _walk(t, body, rng, opts):
         falls = {k_first: hip[0] + ahead0 * fwd[0]}
         for k in range(k_first + 1, k_last + 2):
             if k <= k_last:
-                i = int(np.searchsorted(ph, k))
-                i = min(i, t.size - 1)
-                falls[k] = hip[i] + lead * stride[i] * fwd[i]
+                # the foot lands where the hip will pass over it at u = lead of the new stride: lead x stride
+                # ahead at a steady speed; while the walker speeds up, as far ahead as the hip really travels
+                # (a footfall set from the stride at heel strike let the hip outrun the planted foot until the
+                # leg locked straight: knee accelerations of 40-60 m/s^2 at ramps of 1.1-1.5 s, measured)
+                i = min(int(np.searchsorted(ph, k + lead)), t.size - 1)
+                falls[k] = hip[i]
             else:  # pending footfall after the end: under the final hip
                 falls[k] = hip[-1]
         u = ph - k_now  # phase within the stride, 0 = heel strike
@@ -531,7 +545,13 @@ _DEFAULTS = {
         "speed_mps": None,  # default from stature (Froude scaling of 1.30 m/s at 66 in)
         "cadence_spm": None,  # default from stature (110 steps/min at 66 in, ~ 1/sqrt(leg length))
         "stand_s": 0.5,
-        "ramp_s": 1.2,
+        #: minimum-jerk speed ramp of the start and of the stop (s). 2.5 s: the speed's 10-90 % change then
+        #: takes 1.30 s (measured as tfs_kin.motion.stats.speed_changes measures it), the mean of the level-walk
+        #: starts and stops recorded in ../shared (CMU 83_29 start 0.97 s, Camargo start 1.94 s and stop
+        #: 1.05 s; docs/motion.md), and the peak acceleration is 0.98 m/s^2 at 1.31 m/s, like the seed's
+        #: measured walk (~1 m/s^2 for ~1 s, section 5.3). The first version's 1.2 s (0.73 s, 1.7-2.3 x the
+        #: recorded accelerations) was an assumption
+        "ramp_s": 2.5,
         "path": "straight",
         "curvature_per_m": 0.5,
         "turn_deg": None,
@@ -565,7 +585,7 @@ _DEFAULTS = {
     "stairs": {"rise_m": 0.21, "tread_m": 0.28, "clearance_m": 0.05, "dip_m": 0.02},
 }
 _DURATION = {
-    "gait": 8.0,
+    "gait": 10.0,  # stand 0.5 s, start 2.5 s, ~4 s (3.7 strides) of steady walking, stop 2.5 s, stand 0.5 s
     "curvilinear-walk": 12.0,
     "chair-rise": 4.5,
     "deep-knee-bend": 4.5,

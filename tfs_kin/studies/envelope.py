@@ -60,11 +60,12 @@ DEFAULT_SPEEDS_MPS = (0.6, 1.0, 1.4)
 DEFAULT_RADII_M = (math.inf, 4.0, 2.0, 1.0)
 #: S-curves as (period along the path m, smallest radius m)
 DEFAULT_S_CURVES = ((6.0, 2.0), (4.0, 1.5))
-DEFAULT_DURATION_S = 7.0
+#: stand 0.5 s, start 2.5 s, ~3.5 s in the curve at speed, stop 2.5 s, stand 0.5 s (synthetic walk defaults)
+DEFAULT_DURATION_S = 10.0
 JOINT_MAX_MM = 20.0
 SUBJECT_MAX_MM = 150.0
 #: straight walking before the curve starts (m). Assumption: short, so that a 6-8 s walk spends most of its
-#: time in the curve (the synthetic walk is up to speed ~1.7 s after the start)
+#: time in the curve (the synthetic walk is up to speed 3 s after the start)
 LEAD_IN_M = 0.5
 #: the "curve" window of the errors starts this long after the walker is up to speed (s; assumption: the
 #: platform servo's time constant, 1 / 4 rad/s, twice) and ends where the walker starts to slow down
