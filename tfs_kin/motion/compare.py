@@ -34,7 +34,10 @@ SQUATS = tuple(f"ui-prmd/{d}/Positions/m01_{e}_positions.txt" for d, e in (
 STAIRS = "cmu-mocap-stairs/83_29.bvh"
 #: walks that start from or stop at a standstill on level ground, with the changes that count (83_29 stops on
 #: the stairs, not on the level)
-STARTS_STOPS = ((STAIRS, ("start",)), ("camargo2021-via-addbiomechanics/levelground_ccw_fast_01_01.trc", ("start", "stop")))
+STARTS_STOPS = (
+    (STAIRS, ("start",)),
+    ("camargo2021-via-addbiomechanics/levelground_ccw_fast_01_01.trc", ("start", "stop")),
+)
 
 
 def comparison(folder, heights=HEIGHTS_IN, seed: int = 0) -> list[dict]:

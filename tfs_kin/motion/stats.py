@@ -169,7 +169,8 @@ def speed_changes(rec: Recording, cutoff_hz: float = 1.0, rest_fraction: float =
     for e in edges:
         rising = bool(above[e + 1])
         # the plateau this change belongs to: the segment after a rise, before a fall
-        seg = next((a, b) for a, b in zip(bounds[:-1], bounds[1:]) if (a == e + 1 if rising else b == e + 1))
+        pairs = zip(bounds[:-1], bounds[1:], strict=True)
+        seg = next((a, b) for a, b in pairs if (a == e + 1 if rising else b == e + 1))
         peak = float(np.max(speed[seg[0] : seg[1]]))
         lo, hi = rest_fraction * peak, 0.9 * peak
         if rising:

@@ -357,7 +357,6 @@ def _walk(t, body, rng, opts):
     v_course = np.interp(s, s_grid, v_path)
     freq = f0 * np.sqrt(np.clip(np.maximum(rc, r) * v_course / v0, 0.0, 1.0))
     phase_l = cumulative_trapezoid(freq, t, initial=0.0)
-    stride = np.where(freq > 1e-9, v_eff / np.maximum(freq, 1e-9), 0.0)
     fwd, left = _heading_frame(psi)
     # pelvis: bob (lowest at double support) and sway toward the stance leg
     z0 = body.ankle_z + body.hip_to_ankle(np.radians(opts["stance_knee_deg"]))
