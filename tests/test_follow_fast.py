@@ -6,6 +6,8 @@ motion generators do not move them), defaults otherwise (walk-calibrated, 2 MIWD
 bound). The compiled loop must give them to round-off.
 """
 
+import math
+
 import numpy as np
 import pytest
 
@@ -87,7 +89,8 @@ def walk():
 @pytest.mark.parametrize("case", list(REFERENCE))
 def test_compiled_loop_reproduces_the_python_loop(case, walk):
     cfg = {k: v for k, v in CONFIGS[case].items() if k in FollowConfig.__dataclass_fields__}
-    m = run_follow(FollowConfig(bound=False, **cfg), recording=walk).result.metrics
+    # the figures were recorded with the first version's rate-only steering servo (inf: that servo)
+    m = run_follow(FollowConfig(bound=False, plant_steer_accel_rps2=math.inf, **cfg), recording=walk).result.metrics
     pf = m["predicting_fraction"]
     got = dict(m, predicting_camera=pf["camera"], predicting_laser=pf["laser"])
     for key, want in REFERENCE[case].items():

@@ -8,6 +8,7 @@ from scipy.linalg import expm
 
 import tfs_kin as tk
 from tfs_kin.errors import InputError
+from tfs_kin.params import LIMITS
 from tfs_kin.plant import PlanarPlant, plant_channels
 
 
@@ -108,7 +109,7 @@ def test_no_lateral_slip_and_rotation_about_icr(variant):
 
 
 def test_steering_is_rate_limited(tfs2):
-    plant = PlanarPlant(tfs2, params="identified", max_steer_rate=1.0)
+    plant = PlanarPlant(tfs2, params="identified", max_steer_rate=1.0, max_steer_accel=math.inf)
     plant.step(np.zeros(2), np.zeros(4), np.full(2, 1.0))
     assert plant.steer == pytest.approx(np.full(2, 1e-3))
     for _ in range(1200):
@@ -164,3 +165,35 @@ def test_compiled_dynamics_equal_pinocchio(variant):
         q_mine = K.integrate_planar(q, nu, dt, plant.iq_axes.astype(np.int64))
         assert np.allclose(q_mine[:4], q_pin[:4], rtol=0, atol=1e-12)
         assert np.allclose(q_mine[plant.iq_axes], q_pin[plant.iq_axes], rtol=0, atol=1e-12)
+
+
+def test_steering_servo_keeps_rate_and_acceleration_limits_on_every_tick(tfs2):
+    """Any command sequence (random 100 Hz staircases of large steps, a smooth 1 kHz command, wraps through pi):
+    the plant's steer angles' finite differences stay within LIMITS.steer_rate_rps and LIMITS.steer_accel_rps2
+    on every tick; a held command is reached and held; a smooth feasible command is tracked exactly."""
+    rng = np.random.default_rng(7)
+    plant = PlanarPlant(tfs2)
+    ang, cmd = [plant.steer.copy()], np.zeros(2)
+    held = []
+    for k in range(8000):
+        if k % 10 == 0 and k < 6000 and rng.random() < 0.4:
+            cmd = rng.uniform(-np.pi, np.pi, 2)
+        plant.step(np.zeros(2), np.zeros(4), cmd)
+        ang.append(plant.steer.copy())
+        if k >= 6000:
+            held.append(np.abs(np.angle(np.exp(1j * (plant.steer - cmd)))).max())
+    a = np.unwrap(np.array(ang), axis=0)
+    w = np.diff(a, axis=0) / plant.dt
+    acc = np.diff(np.vstack([np.zeros((1, 2)), w]), axis=0) / plant.dt
+    assert np.abs(w).max() <= LIMITS.steer_rate_rps * (1 + 1e-9)
+    assert np.abs(acc).max() <= LIMITS.steer_accel_rps2 * (1 + 1e-9)
+    assert held[-1] < 1e-12 and np.abs(w[-500:]).max() == 0.0  # reached and at rest
+    # a smooth command within the limits (0.5 Hz, 0.3 rad: 0.94 rad/s, 3 rad/s^2) is followed exactly once caught up
+    plant.reset()
+    t = np.arange(3000) * plant.dt
+    c = 0.3 * np.sin(np.pi * t)
+    err = []
+    for k in range(t.size):
+        plant.step(np.zeros(2), np.zeros(4), np.array([c[k], -c[k]]))
+        err.append(abs(plant.steer[0] - c[k]))
+    assert max(err[600:]) < 1e-12

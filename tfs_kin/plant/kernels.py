@@ -42,8 +42,8 @@ from ..ik.kernels import _jit as jit  # one numba set-up for the package (cache 
 ST_T, ST_SLIP, ST_MASS_AGE, ST_RED_DIRTY, ST_CMD_REACHED, ST_BRAKE, ST_HITS, ST_K, ST_CMD_VALID, ST_M_VALID = range(10)
 N_ST = 10
 # indices of the float parameter vector ``pf``
-PF_DT, PF_CW, PF_BW, PF_SD_LO, PF_SD_HI, PF_STEER_STEP, PF_MASS_EVERY, PF_BRAKE, PF_PAR_TOL = range(9)
-N_PF = 9
+PF_DT, PF_CW, PF_BW, PF_SD_LO, PF_SD_HI, PF_STEER_STEP, PF_MASS_EVERY, PF_BRAKE, PF_PAR_TOL, PF_STEER_ACC = range(10)
+N_PF = 10
 # rows of the axis parameter table ``pa`` (6, 4)
 PA_C, PA_B, PA_SAT_LO, PA_SAT_HI, PA_LOWER, PA_UPPER = range(6)
 
@@ -374,6 +374,43 @@ def integrate_planar(q, v, dt, iq_axes):
 
 
 @jit
+def steer_servo(cmd, steer, servo, dt, w_max, a_max):
+    """One tick of the MIWD steering servos, in place: each angle ``steer[i]`` moves toward its command
+    ``cmd[i]`` with a rate ``w`` (``servo[1, i]``, rad/s) that never exceeds ``w_max`` and changes by at most
+    ``a_max dt`` per tick, so the steer angles' finite differences keep both limits on every tick by
+    construction. ``servo[0]`` holds the previous commands: their difference is the command's own rate,
+    fed forward when it is within ``w_max`` (a smooth 1 kHz command is then tracked exactly). The rest of the
+    error is closed along the discrete braking curve ``w_b(e) = a (sqrt(dt^2/4 + 2 e / a) - dt / 2)`` (the
+    speed from which braking at ``a`` stops within ``e``), never faster than ``e / dt`` (no overshoot).
+    ``a_max = inf``: the rate limit alone (the first version's servo). Returns the largest remaining error
+    (rad) and the largest remaining rate (rad/s)."""
+    n = steer.shape[0]
+    dw = a_max * dt
+    e_max = 0.0
+    w_left = 0.0
+    for i in range(n):
+        e = wrap(cmd[i] - steer[i])
+        w = servo[1, i]
+        w_ff = wrap(cmd[i] - servo[0, i]) / dt
+        if abs(w_ff) > w_max:
+            w_ff = 0.0  # a step of the command (a 100 Hz staircase): no feed-forward, the braking law closes it
+        er = e - w_ff * dt
+        if math.isinf(a_max):
+            wb = abs(er) / dt
+        else:
+            wb = min(abs(er) / dt, a_max * (math.sqrt(0.25 * dt * dt + 2.0 * abs(er) / a_max) - 0.5 * dt))
+        w_des = w_ff + (wb if er >= 0.0 else -wb)
+        lo, hi = max(-w_max, w - dw), min(w_max, w + dw)
+        w_new = min(max(w_des, lo), hi)
+        steer[i] = steer[i] + w_new * dt
+        servo[1, i] = w_new
+        servo[0, i] = cmd[i]
+        e_max = max(e_max, abs(wrap(cmd[i] - steer[i])))
+        w_left = max(w_left, abs(w_new))
+    return e_max, w_left
+
+
+@jit
 def plant_step(ud_in, ua_in, cmd, st, pf, pa, wheels, iq_axes, q, nu, steer, rolled, cmd_prev, M, P, G, N, A, W,
                h, ud_out, ua_out, hit, bm, bc, bS, bizz, qa_ref, armature):
     """One period of :meth:`tfs_kin.plant.PlanarPlant.step_unchecked` (see :mod:`.multibody` for the model),
@@ -388,27 +425,25 @@ def plant_step(ud_in, ua_in, cmd, st, pf, pa, wheels, iq_axes, q, nu, steer, rol
     same = st[ST_CMD_VALID] != 0.0 and st[ST_CMD_REACHED] != 0.0
     if same:
         for i in range(n):
-            if cmd[i] != cmd_prev[i]:
+            if cmd[i] != cmd_prev[0, i]:
                 same = False
     if not same:
-        step = pf[PF_STEER_STEP]
-        d = np.empty(n)
         dmax = 0.0
         for i in range(n):
-            d[i] = wrap(cmd[i] - steer[i])
-            dmax = max(dmax, abs(d[i]))
+            dmax = max(dmax, abs(wrap(cmd[i] - steer[i])), abs(cmd_prev[1, i]))
+        e_left = 0.0
+        w_left = 0.0
         if dmax > 1e-12:
-            for i in range(n):
-                steer[i] = steer[i] + min(max(d[i], -step), step)
+            e_left, w_left = steer_servo(cmd, steer, cmd_prev, dt, pf[PF_STEER_STEP] / dt, pf[PF_STEER_ACC])
             steer_changed(st, pf, steer, wheels, N, A, W)
             slip = 0.0
             for i in range(n):
                 slip = max(slip, abs(A[i, 0] * v[0] + A[i, 1] * v[1] + A[i, 2] * v[2]))
             st[ST_SLIP] = slip
             turned = True
-        cmd_prev[:] = cmd
+        cmd_prev[0, :] = cmd
         st[ST_CMD_VALID] = 1.0
-        st[ST_CMD_REACHED] = 1.0 if dmax <= step else 0.0
+        st[ST_CMD_REACHED] = 1.0 if e_left <= 1e-12 and w_left == 0.0 else 0.0
     refresh(st, pf, pa, q, iq_axes, M, P, G, N, bm, bc, bS, bizz, qa_ref, armature)
     if turned:
         v = mv(P, v)

@@ -28,7 +28,12 @@ impulse of Gauss's least-constraint principle). Integration is semi-implicit Eul
 axis positions (the planar joint's velocity is in the base frame) and is refreshed every ``mass_every`` ticks
 (10 ms: the axes move at most ~15 mm in that time); the bias ``h`` is evaluated every tick.
 
-Steering: each steer angle follows its command at a bounded rate (``max_steer_rate``), the servo of a MIWD.
+Steering: each steer angle follows its command with a bounded rate (``max_steer_rate``) and a bounded
+acceleration (``max_steer_accel``), the servo of a MIWD (:func:`.kernels.steer_servo`): the plant's steer
+angles keep both limits on every tick whatever they are commanded. The first version limited the rate only,
+so a 100 Hz staircase of commands (the ICR inverse once per controller period) started and stopped the
+steering within one 1 ms tick (7.2e5 deg/s^2 against the assumed 20 rad/s^2 = 1146 deg/s^2);
+``max_steer_accel=math.inf`` restores it.
 """
 
 from __future__ import annotations
@@ -63,14 +68,17 @@ class PlanarPlant:
     dt : integration step, s (1 ms default).
     params : "identified" or "walk-calibrated" (see :func:`tfs_kin.plant.channels.plant_channels`), or a dict of
         :class:`~tfs_kin.plant.channels.Channel` by name.
-    max_steer_rate : steering servo rate limit, rad/s.
+    max_steer_rate : steering servo rate limit, rad/s (default ``LIMITS.steer_rate_rps``).
+    max_steer_accel : steering servo acceleration limit, rad/s^2 (default ``LIMITS.steer_accel_rps2``;
+        ``math.inf``: rate limit only, the first version's servo).
     q0 : initial configuration (default ``robot.neutral()``).
 
     State: ``q`` (nq), ``nu`` (7, see module doc), ``steer`` (n,) rad, ``rolled`` (n,) m; the last step's
     ``u_drive``/``u_axes`` after saturation and ``slip`` (lateral speed residual, m/s) are kept for metrics.
     """
 
-    def __init__(self, robot, dt: float = 1e-3, params="walk-calibrated", max_steer_rate=None, q0=None):
+    def __init__(self, robot, dt: float = 1e-3, params="walk-calibrated", max_steer_rate=None, q0=None,
+                 max_steer_accel=None):
         self.robot = robot
         # gravity compensation (eq 30) balances the verticals' weight exactly (the seed's eq 29 assumption): the
         # plant's vertical input is the controller output on top of u_g, so the model runs without gravity
@@ -94,6 +102,9 @@ class PlanarPlant:
         #: ticks between mass-matrix refreshes (it depends on the axis positions only, slowly)
         self.mass_every = 10
         self.max_steer_rate = float(LIMITS.steer_rate_rps if max_steer_rate is None else max_steer_rate)
+        self.max_steer_accel = float(LIMITS.steer_accel_rps2 if max_steer_accel is None else max_steer_accel)
+        if not (self.max_steer_rate > 0.0 and self.max_steer_accel > 0.0) or math.isnan(self.max_steer_accel):
+            raise InputError("PlanarPlant: max_steer_rate and max_steer_accel must be > 0 (inf: unlimited accel)")
         p = self.channels["platform"]
         self.c_wheel = p.force_per_volt_n / self.n
         self.b_wheel = p.damping_n_s_per_m / self.n
@@ -120,6 +131,7 @@ class PlanarPlant:
         pf[K.PF_DT], pf[K.PF_CW], pf[K.PF_BW] = self.dt, self.c_wheel, self.b_wheel
         pf[K.PF_SD_LO], pf[K.PF_SD_HI] = self.sat_drive
         pf[K.PF_STEER_STEP] = self.max_steer_rate * self.dt
+        pf[K.PF_STEER_ACC] = self.max_steer_accel
         pf[K.PF_MASS_EVERY], pf[K.PF_BRAKE], pf[K.PF_PAR_TOL] = self.mass_every, BRAKE_FACTOR, PARALLEL_TOL
         self._pf = pf
         self._pa = np.array([self.c_axes, self.b_axes, self.sat_lo, self.sat_hi, self.lower, self.upper])
@@ -133,7 +145,7 @@ class PlanarPlant:
         n = self.n
         self._params()  # mass_every / max_steer_rate may have been changed since construction
         # every float state array is a view into one buffer, so that a snapshot is a single copy
-        shapes = {"_st": (K.N_ST,), "q": (q.size,), "nu": (7,), "steer": (n,), "rolled": (n,), "_cmd": (n,),
+        shapes = {"_st": (K.N_ST,), "q": (q.size,), "nu": (7,), "steer": (n,), "rolled": (n,), "_cmd": (2, n),
                   "_Mbuf": (7, 7), "_P": (7, 7), "_G": (7, 7), "_Nbuf": (3, 3), "_A": (n, 3), "_W": (n, 3),
                   "bias": (7,), "u_drive": (n,), "u_axes": (4,)}
         self._buf = np.zeros(sum(int(np.prod(sh)) for sh in shapes.values()))
@@ -145,6 +157,7 @@ class PlanarPlant:
         self.q[:] = q
         if steer is not None:
             self.steer[:] = np.asarray(steer, dtype=float).reshape(n)
+        self._cmd[0] = self.steer  # the servos at rest on their angles (no command rate to feed forward)
         self._P[:] = np.eye(7)
         self.hit_limit = np.zeros(4, dtype=bool)
         K.steer_changed(self._st, self._pf, self.steer, self.wheels, self._Nbuf, self._A, self._W)

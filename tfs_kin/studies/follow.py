@@ -147,6 +147,12 @@ class FollowConfig:
     #: preview controller: cap the plan's joint error (image x, mm) and minimise the subject error within it
     #: (the Pareto point of the bound, docs/follow.md "Both goals at once"); None: the default objective
     preview_joint_cap_mm: float | None = None
+    #: the plant's steering servo acceleration limit (rad/s^2); None: LIMITS.steer_accel_rps2 (20, an
+    #: assumption). Default ``math.inf``: the rate-only servo, which starts and stops the steering within one
+    #: tick (7.2e5 deg/s^2 reported as ``steer_accel_max_dps2``). The loop's steering is not yet designed for
+    #: an acceleration-limited servo: with None the synthetic gait's joint error was 794 mm (icr) / 2759 mm
+    #: (limiter) -- measured 2026-12-17, docs/follow.md "Eighth pass" -- so it stays an option for that work
+    plant_steer_accel_rps2: float | None = math.inf
 
     def checked(self) -> FollowConfig:
         choice(self.activity, "activity", ACTIVITIES)
@@ -163,6 +169,9 @@ class FollowConfig:
             finite_scalar(self.duration_s, "duration_s", positive=True)
         if self.preview_joint_cap_mm is not None:
             finite_scalar(self.preview_joint_cap_mm, "preview_joint_cap_mm", positive=True)
+        a = self.plant_steer_accel_rps2
+        if a is not None and not (isinstance(a, (int, float)) and not isinstance(a, bool) and a > 0.0):
+            raise InputError(f"plant_steer_accel_rps2 must be a number > 0 (inf allowed) or None, got {a!r}")
         if 1.0 / self.controller_hz < self.dt * (1 - 1e-9):
             raise InputError("controller_hz: the controller cannot run faster than the control tick")
         return self
@@ -280,7 +289,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     rec = recording if recording is not None else load_motion(cfg)
     mot = subject_motion(rec, cfg.joint, cfg.side, cfg.dt, cfg.duration_s)
     robot = tk.load_tfs(cfg.variant)
-    plant = PlanarPlant(robot, dt=cfg.dt, params=cfg.params)
+    plant = PlanarPlant(robot, dt=cfg.dt, params=cfg.params, max_steer_accel=cfg.plant_steer_accel_rps2)
     geo = StationGeometry(robot)
     dt = cfg.dt
     K = mot.t.size
