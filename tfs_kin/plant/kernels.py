@@ -403,10 +403,10 @@ def steer_servo(cmd, steer, servo, dt, w_max, a_max):
         lo, hi = max(-w_max, w - dw), min(w_max, w + dw)
         w_new = min(max(w_des, lo), hi)
         steer[i] = steer[i] + w_new * dt
-        servo[1, i] = w_new
-        servo[0, i] = cmd[i]
+        if not math.isinf(a_max):  # a rate-only servo stops at once: no rate to carry (nor an extra tick)
+            servo[1, i] = w_new
+            w_left = max(w_left, abs(w_new))
         e_max = max(e_max, abs(wrap(cmd[i] - steer[i])))
-        w_left = max(w_left, abs(w_new))
     return e_max, w_left
 
 
