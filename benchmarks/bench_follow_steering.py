@@ -37,7 +37,10 @@ def main() -> None:
     ap.add_argument("--lead", type=float, default=0.0)
     ap.add_argument("--steering", default="icr,limiter")
     ap.add_argument("--impulse", action="store_true", help="limiter: keep the kernel's steering-impulse slowing")
+    ap.add_argument("--accel", default="limits",
+                    help="plant steering servo acceleration limit: 'limits' (LIMITS, 20 rad/s^2), 'inf' or rad/s^2")
     a = ap.parse_args()
+    accel = None if a.accel == "limits" else float(a.accel)
     print("| motion | steering | joint | subject | heading | alignment | violations | steer rate | steer accel | rtf |")
     for name, kw in MOTIONS.items():
         if a.only and a.only not in name:
@@ -45,15 +48,17 @@ def main() -> None:
         rtf = {}
         for steering in a.steering.split(","):
             runs = [run_follow(FollowConfig(steering=steering, bound=False, steer_lead_s=a.lead,
-                                            steer_impulse_limit=a.impulse, **kw))
+                                            steer_impulse_limit=a.impulse,
+                                            plant_steer_accel_rps2=accel, **kw))
                     for _ in range(a.reps)]
             m = runs[0].result.metrics
             rtf[steering] = statistics.median(r.result.metrics["loop_realtime_factor"] for r in runs)
             vals = [m.get(k) for k in KEYS]
             cells = " | ".join("-" if v is None else (f"{v:.3g}" if isinstance(v, float) else str(v)) for v in vals)
             print(f"| {name} | {steering} | {cells} | {rtf[steering]:.1f} |", flush=True)
-        if len(rtf) == 2:
-            print(f"|   rtf ratio limiter/icr: {rtf['limiter'] / rtf['icr']:.2f}", flush=True)
+        first = next(iter(rtf))
+        for other in list(rtf)[1:]:
+            print(f"|   rtf ratio {other}/{first}: {rtf[other] / rtf[first]:.2f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..studies.follow import ACTIVITIES, CONTROLLERS, VARIANTS, FollowConfig
+from ..studies.follow import ACTIVITIES, CONTROLLERS, STEERING_MODES, VARIANTS, FollowConfig
 
 
 def register(subparsers) -> None:
@@ -20,8 +20,9 @@ def register(subparsers) -> None:
     p.add_argument("--variant", choices=VARIANTS, default="2miwd")
     p.add_argument("--controller", choices=CONTROLLERS, default="preview")
     p.add_argument("--params", choices=("identified", "walk-calibrated"), default="walk-calibrated")
-    p.add_argument("--steering", choices=("limiter", "icr"), default="icr",
-                   help="icr: exact ICR inverse (default); limiter: tfs_kin.wheels.SteeringLimiter")
+    p.add_argument("--steering", choices=STEERING_MODES, default="icr",
+                   help="icr: exact ICR inverse on every tick, shaped for the servos (default); icr-period: once per "
+                        "controller period; limiter: tfs_kin.wheels.SteeringLimiter")
     p.add_argument("--height", type=float, default=66.0, metavar="IN", help="synthetic subject height (inches)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--duration", type=float, default=None, metavar="S", help="follow only the first S seconds")

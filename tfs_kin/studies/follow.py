@@ -17,11 +17,14 @@ One way for data to flow, one tick at a time (1 kHz by default):
    extrapolation is put into ``delta``'s state and Ruckig brings ``delta`` back to rest at 0, jerk-limited. The
    reference is thus continuous in position and velocity with bounded acceleration and jerk, and it does not
    lag (a position-only Ruckig target arrives at rest, which lags a moving target by its braking distance);
-6. **SteeringLimiter** (:mod:`tfs_kin.wheels`, ``steering="limiter"``): the platform twist (reference, with
-   the preview plan's velocity ``steer_lead_s`` ahead, + bounded pose feedback) to rate- and
-   acceleration-limited, rigid-body-consistent steer angles on every tick of the period, which reach the
-   plant's steering servos unchanged; ``steering="icr"`` (default): the exact ICR inverse once per controller
-   period, rate-limited by the plant's steering servos;
+6. **steering**: ``steering="icr"`` (default), on every tick in the compiled loop: the exact ICR inverse
+   (eq 1) of the tick's twist command, each wheel on the branch nearer its last goal, shaped along the
+   servos' own braking law into a command within their rate and acceleration limits (no feed-forward of the
+   goal's rate, so a goal that turns back is never overrun: measured, feeding the raw goal forward overran a
+   U-turn's steering by ~17 degrees and tripped the soft limits); below ``STEER_HOLD_SPEED_MPS`` the twist is a
+   standing subject's sway, and the wheels keep their headings or turn to those of the preview plan's next
+   motion. ``"limiter"``: :class:`tfs_kin.wheels.SteeringLimiter` (rate- and acceleration-limited,
+   rigid-body-consistent) on every tick; ``"icr-period"``: the ICR inverse once per controller period;
 7. **servos + plant** (:class:`tfs_kin.plant.PlanarPlant`): the platform servo computes the generalized force
    of a critically damped error response (feed-forward of the reference acceleration and of the damping) and
    pushes it along the twists the present steer angles admit with the least wheel force; the axes get a PD with
@@ -64,6 +67,12 @@ from .follow_sensors import SensorConfig, SensorFeed, SensorStreams
 
 ACTIVITIES = ("gait", "curvilinear-walk", "chair-rise", "deep-knee-bend", "step-up", "step-down")
 VARIANTS = ("2miwd", "4miwd")
+STEERING_MODES = ("icr", "icr-period", "limiter")
+#: below this wheel speed (m/s, the fastest wheel of the steering twist) the twist's direction is a standing
+#: subject's sway, not a course: the wheels keep their headings, or turn to those of the plan's next motion
+STEER_HOLD_SPEED_MPS = 0.02
+#: how far ahead the preview plan is searched for the next motion whose headings the wheels pre-set (s)
+PRESTEER_HORIZON_S = 3.0
 PARAM_SETS = ("identified", "walk-calibrated")
 #: natural frequency of the platform servo (rad/s): the seed's platform PD (eq 19) on the identified model
 #: gives ~4 rad/s; critically damped here because the walk-calibrated platform has almost no damping
@@ -130,11 +139,12 @@ class FollowConfig:
     #: accelerations' reaction forward in the platform servo, and track the plan without the causal controllers'
     #: Ruckig blend (docs/follow.md, "Closing the gap"). False: the first version (one-way coupling, blend)
     preview_reaction: bool = True
-    #: "limiter": tfs_kin.wheels.SteeringLimiter on every 1 kHz tick (rate- and acceleration-limited steering);
-    #: "icr": the exact ICR inverse once per controller period, rate limited by the plant's servos only.
-    #: Default "icr": measured on the six motions of docs/follow.md ("Steering through the limiter"), the
-    #: limiter is better on the straight walks (gait 3.2 vs 3.7 mm) but worse in the turns (CMU 90 degree turn
-    #: 27.2 vs 25.9 mm, curvilinear walk 10.6 vs 6.1 mm) and trips the interlocks in the Camargo U-turn
+    #: "icr" (default): the exact ICR inverse of the tick's twist command on every 1 kHz tick, shaped into a
+    #: command the steering servos can follow (rate and acceleration limits, no run past the present goal),
+    #: with the wheels held -- or pre-set to the plan's next motion -- while the twist is a standing subject's
+    #: sway (STEER_HOLD_SPEED_MPS; :func:`.follow_kernel.tick_steering`). "icr-period": the first version, the
+    #: ICR inverse once per controller period (a 100 Hz staircase). "limiter": tfs_kin.wheels.SteeringLimiter on
+    #: every tick. Measured on the six motions of docs/follow.md ("Steering with servo inertia")
     steering: str = "icr"
     #: ``steering="limiter"`` with the preview controller: the twist the limiter is given carries the plan's
     #: velocity this far ahead (s) while the pose feedback stays at the present tick. 0.15 s: the best of the
@@ -147,12 +157,10 @@ class FollowConfig:
     #: preview controller: cap the plan's joint error (image x, mm) and minimise the subject error within it
     #: (the Pareto point of the bound, docs/follow.md "Both goals at once"); None: the default objective
     preview_joint_cap_mm: float | None = None
-    #: the plant's steering servo acceleration limit (rad/s^2); None: LIMITS.steer_accel_rps2 (20, an
-    #: assumption). Default ``math.inf``: the rate-only servo, which starts and stops the steering within one
-    #: tick (7.2e5 deg/s^2 reported as ``steer_accel_max_dps2``). The loop's steering is not yet designed for
-    #: an acceleration-limited servo: with None the synthetic gait's joint error was 794 mm (icr) / 2759 mm
-    #: (limiter) -- measured 2026-12-17, docs/follow.md "Eighth pass" -- so it stays an option for that work
-    plant_steer_accel_rps2: float | None = math.inf
+    #: the plant's steering servo acceleration limit (rad/s^2); None (default): LIMITS.steer_accel_rps2 (20, an
+    #: assumption), so the plant's steer angles keep both the rate and the acceleration limit on every tick.
+    #: ``math.inf`` (or "inf"): the rate-only servo of the first version, which starts and stops within a tick
+    plant_steer_accel_rps2: float | str | None = None
 
     def checked(self) -> FollowConfig:
         choice(self.activity, "activity", ACTIVITIES)
@@ -161,7 +169,7 @@ class FollowConfig:
         choice(self.variant, "variant", VARIANTS)
         choice(self.controller, "controller", CONTROLLERS)
         choice(self.params, "params", PARAM_SETS)
-        choice(self.steering, "steering", ("limiter", "icr"))
+        choice(self.steering, "steering", STEERING_MODES)
         finite_scalar(self.dt, "dt", positive=True)
         finite_scalar(self.controller_hz, "controller_hz", positive=True)
         finite_scalar(self.steer_lead_s, "steer_lead_s", nonnegative=True)
@@ -170,6 +178,8 @@ class FollowConfig:
         if self.preview_joint_cap_mm is not None:
             finite_scalar(self.preview_joint_cap_mm, "preview_joint_cap_mm", positive=True)
         a = self.plant_steer_accel_rps2
+        if a == "inf":
+            a = math.inf
         if a is not None and not (isinstance(a, (int, float)) and not isinstance(a, bool) and a > 0.0):
             raise InputError(f"plant_steer_accel_rps2 must be a number > 0 (inf allowed) or None, got {a!r}")
         if 1.0 / self.controller_hz < self.dt * (1 - 1e-9):
@@ -179,7 +189,15 @@ class FollowConfig:
     def inputs(self) -> dict:
         d = asdict(self)
         d["sensors"] = asdict(self.sensors)
+        if d["plant_steer_accel_rps2"] == math.inf:  # JSON has no infinity (the report writes null = LIMITS)
+            d["plant_steer_accel_rps2"] = "inf"
         return d
+
+    @property
+    def steer_accel_rps2(self) -> float | None:
+        """:attr:`plant_steer_accel_rps2` as a number (None: LIMITS)."""
+        a = self.plant_steer_accel_rps2
+        return math.inf if a == "inf" else a
 
 
 @dataclass
@@ -289,7 +307,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     rec = recording if recording is not None else load_motion(cfg)
     mot = subject_motion(rec, cfg.joint, cfg.side, cfg.dt, cfg.duration_s)
     robot = tk.load_tfs(cfg.variant)
-    plant = PlanarPlant(robot, dt=cfg.dt, params=cfg.params, max_steer_accel=cfg.plant_steer_accel_rps2)
+    plant = PlanarPlant(robot, dt=cfg.dt, params=cfg.params, max_steer_accel=cfg.steer_accel_rps2)
     geo = StationGeometry(robot)
     dt = cfg.dt
     K = mot.t.size
@@ -394,13 +412,23 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     lp[FK.LP_BIAS_COMP], lp[FK.LP_POSE_SAT_M], lp[FK.LP_POSE_SAT_RAD] = float(BIAS_COMPENSATION), POSE_ERR_SAT_M, \
         POSE_ERR_SAT_RAD
     jump_max = STEER_IMPULSE_ACCEL_MPS2 * dt if (not use_limiter or cfg.steer_impulse_limit) else math.inf
+    # "icr" on the preview plan: per tick, shaped (the plan is known on every tick); the causal controllers'
+    # plan changes once per controller period, and so does their ICR steering (measured: per tick, the station
+    # controller's start on the CMU 90-degree turn tripped the soft limits at 0.4 s; per period it does not)
+    tick_steer = cfg.steering == "icr" and pre_P is not None
+    if math.isfinite(plant.max_steer_accel) and not tick_steer:
+        # the steering-impulse slowing of the 100 Hz commands shortens a tick's step by shortening its command:
+        # that assumes a servo that stops within the tick. A servo with inertia cannot (a shortened command only
+        # makes it brake late); the shaped per-tick steering slows within the servo's acceleration instead
+        jump_max = math.inf
     lp[FK.LP_STEER_STEP], lp[FK.LP_JUMP_MAX] = steer_step, jump_max
     lp[FK.LP_HOLD_JUMP], lp[FK.LP_HOLD_MAX], lp[FK.LP_PREVIEW] = STEER_HOLD_JUMP_MPS, hold_max, float(pre_P is not None)
     lp[FK.LP_PD_SX : FK.LP_PD_SZ + 1] = pd_scale
+    lp[FK.LP_TICK_STEER], lp[FK.LP_HOLD_SPEED] = float(tick_steer), STEER_HOLD_SPEED_MPS
     axp = axis_servo.params()
     couple = np.ascontiguousarray(axis_servo.couple)
     M_p = np.ascontiguousarray(M[:3, :])
-    cnt = np.zeros(3)
+    cnt = np.zeros(FK.n_counters(plant.n))
 
     preview = pre_P is not None
     #: the preview plan tracked as it is (no blend of re-plan jumps: its tables are continuous)
@@ -408,6 +436,8 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     lp[FK.LP_AXIS_FF] = float(preview_direct)
     if not preview:
         pre_P = pre_V = pre_A = np.zeros((1, 7))
+    presteer = _presteer_table(pre_P, pre_V, plant.wheels, STEER_HOLD_SPEED_MPS, int(round(PRESTEER_HORIZON_S / dt))) \
+        if preview else np.full((K, n), np.nan)
     est = _Estimators(sc, cfg.heading_process_noise, cfg.joint_process_noise)
     feed = SensorFeed(streams, mot, geo, dt, K, est, plant.q, plant.iq_axes)
 
@@ -481,7 +511,9 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         else:
             BP, BV, BA = np.array([blend.update(zero7) for _ in range(k1 - k0)]).transpose(1, 0, 2).copy()
         # 6. steering: the limiter on every tick of the period (1 kHz), else the ICR inverse once per period
-        if lim_step is not None:
+        if lp[FK.LP_TICK_STEER] != 0.0:
+            pass  # computed on every tick by the compiled loop (follow_kernel.tick_steering)
+        elif lim_step is not None:
             angles, nfb = _limited_steering(lim_step, limiter, icr, plant, k0, k1, K, lead, preview, pre_P, pre_V,
                                             plan_p, plan_v, tau, BP, BV, lp, wheels, dt)
             fallback_ticks += nfb
@@ -506,7 +538,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             brakes = np.full(m, guess[1])
             off = kk - k0
             FK.run_ticks(kk, k1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP[off:], BV[off:], BA[off:],
-                         angles[off:], drives, brakes, lp, M_p, couple, axp, cnt, *records, *pstate)
+                         angles[off:], drives, brakes, lp, M_p, couple, axp, cnt, *records, *pstate, presteer)
             changed = None
             if batch_supervisor:  # the default supervisor: one call per period (quiet ticks vectorised)
                 enc = np.vstack([ax_prev, S_axes[kk : k1 - 1]])
@@ -535,7 +567,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
             cnt[:] = cnt0
             drives[changed], brakes[changed] = guess
             FK.run_ticks(kk, kk + changed + 1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP[off:], BV[off:],
-                         BA[off:], angles[off:], drives, brakes, lp, M_p, couple, axp, cnt, *records, *pstate)
+                         BA[off:], angles[off:], drives, brakes, lp, M_p, couple, axp, cnt, *records, *pstate, presteer)
             kk += changed + 1
         # the reference of the last tick (the causal controllers plan from it)
         jl = k1 - 1 - k0
@@ -626,6 +658,27 @@ def _limited_steering(lim_step, limiter, icr, plant, k0, k1, K, lead, preview, p
             fallbacks += 1
         out[j] = ang
     return out, fallbacks
+
+
+def _presteer_table(pre_P, pre_V, wheels, hold_speed, horizon):
+    """Headings (K, n) the wheels are pre-set to while the steering twist is below ``hold_speed``: those of the
+    ICR inverse (eq 1) of the preview plan's body twist at its next tick whose fastest wheel reaches
+    ``2 hold_speed`` (the plan's next motion), NaN where none comes within ``horizon`` ticks (hold)."""
+    K = pre_P.shape[0]
+    c, s = np.cos(pre_P[:, 2]), np.sin(pre_P[:, 2])
+    vx = c * pre_V[:, 0] + s * pre_V[:, 1]
+    vy = -s * pre_V[:, 0] + c * pre_V[:, 1]
+    wz = pre_V[:, 2]
+    ux = vx[:, None] - wz[:, None] * wheels[None, :, 1]
+    uy = vy[:, None] + wz[:, None] * wheels[None, :, 0]
+    moving = np.hypot(ux, uy).max(axis=1) >= 2.0 * hold_speed
+    idx = np.where(moving, np.arange(K), K)
+    nxt = np.minimum.accumulate(idx[::-1])[::-1]  # the first moving tick at or after k (K: none)
+    ok = (nxt < K) & (nxt - np.arange(K) <= horizon)
+    j = np.minimum(nxt, K - 1)
+    out = np.arctan2(uy[j], ux[j])
+    out[~ok] = np.nan
+    return np.ascontiguousarray(out)
 
 
 def _make_supervisor(supervisor, inject):

@@ -25,10 +25,17 @@ from .follow_axes import axis_voltages
 # indices of the loop's float parameters ``lp`` (see :func:`loop_params` in :mod:`.follow`)
 (LP_DT, LP_KP_POSE, LP_VLIN, LP_WMAX, LP_DRIVE, LP_KP_PL, LP_KV_PL, LP_C_PL, LP_PD_KP, LP_PD_KD, LP_FF,
  LP_BIAS_COMP, LP_POSE_SAT_M, LP_POSE_SAT_RAD, LP_STEER_STEP, LP_JUMP_MAX, LP_HOLD_JUMP, LP_HOLD_MAX,
- LP_PREVIEW, LP_PD_SX, LP_PD_SY, LP_PD_SZ, LP_AXIS_FF) = range(23)
-N_LP = 23
+ LP_PREVIEW, LP_PD_SX, LP_PD_SY, LP_PD_SZ, LP_AXIS_FF, LP_TICK_STEER, LP_HOLD_SPEED) = range(25)
+N_LP = 25
 # counters ``cnt``: steer steps shortened, held back, the present run of held ticks
-CNT_SLOWED, CNT_HELD, CNT_RUN = range(3)
+CNT_SLOWED, CNT_HELD, CNT_RUN, CNT_SHAPED, CNT_STEER_HOLD = range(5)
+#: then the steering shaper's state (``lp[LP_TICK_STEER]``): shaped command (n), its rate (n), last goal (n)
+N_CNT = 5
+
+
+def n_counters(n_wheels: int) -> int:
+    """Length of the counter/state array ``cnt`` for ``n_wheels`` MIWDs."""
+    return N_CNT + 3 * n_wheels
 
 
 @jit
@@ -67,10 +74,41 @@ def twist_command(q, ref_p, ref_v, lp, wheels):
 
 
 @jit
+def tick_steering(tw, k, presteer, steer, last, lp, wheels, cmd, was_held):
+    """Steer commands (n,) of one tick from the ICR inverse of the twist ``tw`` (3, base frame; eq 1:
+    ``u_i = (vx - wz y_i, vy + wz x_i)``, angle ``atan2(u_y, u_x)``), each wheel on the branch (``+- pi``) nearer
+    its previous command ``last`` so that the command is continuous. Below the hold speed (``lp[LP_HOLD_SPEED]``,
+    every wheel's ``|u_i|``) the twist's direction is noise (a standing subject's sway): the wheels turn to
+    ``presteer[k]`` (the headings of the plan's next motion, NaN: none known) or keep their commands; once held
+    (``was_held``) they are released above twice the hold speed (hysteresis). Writes ``cmd`` and returns True
+    where the steering was held or pre-set."""
+    n = steer.shape[0]
+    top = 0.0
+    for i in range(n):
+        top = max(top, math.hypot(tw[0] - tw[2] * wheels[i, 1], tw[1] + tw[2] * wheels[i, 0]))
+    held = top < lp[LP_HOLD_SPEED] * (2.0 if was_held else 1.0)
+    for i in range(n):
+        if held:
+            a = presteer[k, i]
+            if math.isnan(a):
+                cmd[i] = last[i]
+                continue
+        else:
+            a = math.atan2(tw[1] + tw[2] * wheels[i, 0], tw[0] - tw[2] * wheels[i, 1])
+        d = wrap(a - last[i])
+        if d > 0.5 * math.pi:
+            d -= math.pi
+        elif d < -0.5 * math.pi:
+            d += math.pi
+        cmd[i] = last[i] + d
+    return held
+
+
+@jit
 def run_ticks(k0, k1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP, BV, BA, angles, drives, brakes, lp, M_p,
               couple, axp, cnt, S_pose, S_axes, S_nu, S_ud, S_ua, S_steer, S_speed, S_ref, S_blend, S_slip,
               S_twist, st, pf, pa, wheels, iq, q, nu, steer, rolled, cmd_prev, M, P, G, N, A, W, h, ud_out, ua_out,
-              hit, bm, bc, bS, bizz, qa_ref, armature):
+              hit, bm, bc, bS, bizz, qa_ref, armature, presteer):
     """Ticks ``k0 .. k1-1`` of the follow loop (module doc), writing the per-tick records ``S_*`` and updating
     the plant state (the arrays of :meth:`tfs_kin.plant.PlanarPlant.state_arrays`) in place.
 
@@ -80,7 +118,9 @@ def run_ticks(k0, k1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP, BV, BA, a
     for the ICR inverse at the controller rate; the SteeringLimiter's 1 kHz commands with ``steering="limiter"``).
     ``drives`` / ``brakes`` (k1-k0,): the supervisor's verdicts (drives off -> zero voltages; brakes: the hold).
     ``M_p`` (3, 7): the platform's rows of the mass matrix (feed-forward masses; with ``lp[LP_AXIS_FF]`` the
-    axes' planned accelerations are fed forward through its last four columns).
+    axes' planned accelerations are fed forward through its last four columns). With ``lp[LP_TICK_STEER]`` the
+    steering is computed here on every tick instead (:func:`tick_steering` of the tick's twist command, pre-set
+    headings ``presteer`` (K, n)) and ``angles`` is not read.
     """
     dt = lp[LP_DT]
     n = steer.shape[0]
@@ -93,6 +133,22 @@ def run_ticks(k0, k1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP, BV, BA, a
     ref_v = np.empty(7)
     ref_a = np.empty(7)
     ax = np.empty(4)
+    tick_steer = lp[LP_TICK_STEER] != 0.0
+    goal = np.empty(n)
+    # the shaper's state lives in ``cnt`` so that a re-run of the period from a snapshot restores it too
+    sh_s = cnt[N_CNT : N_CNT + n]
+    sh_w = cnt[N_CNT + n : N_CNT + 2 * n]
+    last_cmd = cnt[N_CNT + 2 * n : N_CNT + 3 * n]
+    if tick_steer and cnt[CNT_SHAPED] == 0.0:
+        sh_s[:] = steer
+        sh_w[:] = 0.0
+        if st[PK.ST_CMD_VALID] != 0.0:
+            sh_w[:] = cmd_prev[1]
+        last_cmd[:] = steer
+        cnt[CNT_SHAPED] = 1.0
+    sh_servo = np.empty((2, n))
+    sh_prev = np.empty(n)
+    w_max, a_max = pf[PK.PF_STEER_STEP] / dt, pf[PK.PF_STEER_ACC]
     for k in range(k0, k1):
         j = k - k0
         t = k * dt
@@ -163,13 +219,38 @@ def run_ticks(k0, k1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP, BV, BA, a
             ua = ua * 0.0
             st[PK.ST_BRAKE] = 1.0 if brakes[j] else 0.0
         # steering slowed where its lateral tyre impulse would kick the axis pairs apart (docs/follow.md)
-        cmd = angles[j].copy()
+        if tick_steer:
+            held = tick_steering(tw, k, presteer, steer, last_cmd, lp, wheels, goal, cnt[CNT_STEER_HOLD] != 0.0)
+            cnt[CNT_STEER_HOLD] = 1.0 if held else 0.0
+            last_cmd[:] = goal
+            # shaped toward the goal along the servo's own braking law without feed-forward of the goal's rate:
+            # a feasible command (rate, acceleration) that never runs past the present goal
+            sh_prev[:] = sh_s
+            sh_servo[0, :] = goal
+            sh_servo[1, :] = sh_w
+            PK.steer_servo(goal, sh_s, sh_servo, dt, w_max, a_max)
+            if jump_max < math.inf:  # the step's tyre impulse on the axis pairs (docs/follow.md)
+                jmp = PK.reprojection_jump(sh_s, st, pf, nu, M, wheels)
+                dvd = max(abs(jmp[3] - jmp[4]), abs(jmp[5] - jmp[6]))
+                if dvd > jump_max:  # slowed as far as the servo's acceleration allows this tick
+                    cnt[CNT_SLOWED] += 1
+                    r = jump_max / dvd
+                    for i in range(n):
+                        lo, hi = max(-w_max, sh_w[i] - a_max * dt), min(w_max, sh_w[i] + a_max * dt)
+                        w = min(max((sh_s[i] - sh_prev[i]) * r / dt, lo), hi)
+                        sh_s[i] = sh_prev[i] + w * dt
+                        sh_servo[1, i] = w
+            sh_w[:] = sh_servo[1]
+            goal[:] = sh_s
+        else:
+            goal[:] = angles[j]
+        cmd = goal.copy()
         dst = np.empty(n)
         moving = False
         for i in range(n):
-            dst[i] = min(max(wrap(angles[j, i] - steer[i]), -steer_step), steer_step)
+            dst[i] = min(max(wrap(goal[i] - steer[i]), -steer_step), steer_step)
             moving = moving or dst[i] != 0.0
-        if moving:
+        if moving and not tick_steer:
             cand = steer + dst
             jmp = PK.reprojection_jump(cand, st, pf, nu, M, wheels)
             dvd = max(abs(jmp[3] - jmp[4]), abs(jmp[5] - jmp[6]))
@@ -183,9 +264,9 @@ def run_ticks(k0, k1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP, BV, BA, a
                     cnt[CNT_HELD] += 1
                 else:
                     cnt[CNT_RUN] = 0
+                cmd = cand
             else:
                 cnt[CNT_RUN] = 0
-            cmd = cand
         PK.plant_step(ud, ua, cmd, st, pf, pa, wheels, iq, q, nu, steer, rolled, cmd_prev, M, P, G, N, A, W, h,
                       ud_out, ua_out, hit, bm, bc, bS, bizz, qa_ref, armature)
         # 9. record

@@ -1,0 +1,93 @@
+"""Per-tick ICR steering of the follow loop (steering="icr" on the preview plan): branch continuity, the hold
+and pre-set at a standstill, and the steering servos' rate and acceleration limits on every tick of a run."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tfs_kin.errors import InfeasibleError
+from tfs_kin.params import LIMITS
+from tfs_kin.studies import follow_kernel as FK
+from tfs_kin.studies.follow import ACTIVITIES, STEER_HOLD_SPEED_MPS, FollowConfig, _presteer_table, run_follow
+
+WHEELS = np.array([[0.35, 0.0], [-0.35, 0.0]])
+
+
+def _lp():
+    lp = np.zeros(FK.N_LP)
+    lp[FK.LP_HOLD_SPEED] = STEER_HOLD_SPEED_MPS
+    return lp
+
+
+def test_each_wheel_stays_on_the_branch_nearer_its_last_command():
+    cmd = np.empty(2)
+    presteer = np.full((1, 2), np.nan)
+    # driving straight backwards: the ICR heading is pi, the branch nearer 0 is 0 (drive reversed)
+    held = FK.tick_steering(np.array([-0.5, 0.0, 0.0]), 0, presteer, np.zeros(2), np.zeros(2), _lp(), WHEELS, cmd,
+                            False)
+    assert not held and np.allclose(cmd, 0.0)
+    # a wheel wound past a full turn keeps its winding (the command is continuous, not wrapped)
+    last = np.array([2 * math.pi + 0.1, 2 * math.pi + 0.1])
+    FK.tick_steering(np.array([0.5, 0.1, 0.0]), 0, presteer, last, last, _lp(), WHEELS, cmd, False)
+    assert np.allclose(cmd, 2 * math.pi + math.atan2(0.1, 0.5))
+
+
+def test_below_the_hold_speed_the_wheels_keep_or_preset_their_headings():
+    cmd = np.empty(2)
+    last = np.array([0.2, -0.3])
+    sway = np.array([0.0, 0.5 * STEER_HOLD_SPEED_MPS, 0.0])  # sideways, slower than the hold speed
+    none = np.full((1, 2), np.nan)
+    assert FK.tick_steering(sway, 0, none, last, last, _lp(), WHEELS, cmd, False)
+    assert np.array_equal(cmd, last)
+    preset = np.array([[0.05, 0.05]])
+    assert FK.tick_steering(sway, 0, preset, last, last, _lp(), WHEELS, cmd, False)
+    assert np.allclose(cmd, [0.05, 0.05])
+    # hysteresis: a held steering is released only above twice the hold speed
+    slow = np.array([1.5 * STEER_HOLD_SPEED_MPS, 0.0, 0.0])
+    assert FK.tick_steering(slow, 0, none, last, last, _lp(), WHEELS, cmd, True)
+    assert not FK.tick_steering(slow, 0, none, last, last, _lp(), WHEELS, cmd, False)
+
+
+def test_preset_headings_are_those_of_the_plans_next_motion():
+    K = 400
+    P = np.zeros((K, 7))
+    V = np.zeros((K, 7))
+    V[300:, 0] = -0.4  # the plan stands still, then moves along -x (world); the platform's yaw is 0
+    table = _presteer_table(P, V, WHEELS, STEER_HOLD_SPEED_MPS, horizon=200)
+    assert np.isnan(table[:100]).all()  # more than 200 ticks before the motion: hold
+    assert np.allclose(np.abs(table[100:]), math.pi)  # the ICR heading of a -x twist
+
+
+@pytest.fixture(scope="module")
+def gait():
+    return run_follow(FollowConfig(activity="gait", bound=False))
+
+
+def test_a_standing_subject_does_not_spin_the_wheels(gait):
+    s = gait.series
+    speed = np.hypot(s["nu"][:, 0], s["nu"][:, 1])
+    k_move = int(np.argmax(speed > 0.1))  # the walk's start
+    assert k_move > 500
+    excursion = np.ptp(np.unwrap(s["steer"][:k_move], axis=0), axis=0)
+    # the first version turned them by up to 240 degrees while the subject stood (the sway's ICR direction)
+    assert np.degrees(excursion).max() < 20.0
+    assert gait.result.metrics["joint_error_max_mm"] <= 5.0
+
+
+# known bug (found 2026-12-17, open on issue 9): the preview plan's LP is infeasible on the synthetic chair rise
+_CASES = [pytest.param(a, marks=pytest.mark.xfail(raises=InfeasibleError, strict=True,
+                                                  reason="preview LP infeasible on chair-rise (issue 9 note)"))
+          if a == "chair-rise" else a for a in ACTIVITIES]
+
+
+@pytest.mark.parametrize("activity", _CASES)
+def test_steering_keeps_its_rate_and_acceleration_limits_on_every_tick(activity):
+    run = run_follow(FollowConfig(activity=activity, duration_s=4.0, bound=False))
+    dt = run.config.dt
+    rate = np.diff(np.unwrap(run.series["steer"], axis=0), axis=0) / dt
+    acc = np.diff(rate, axis=0) / dt
+    assert np.abs(rate).max() <= LIMITS.steer_rate_rps * (1 + 1e-9)
+    assert np.abs(acc).max() <= LIMITS.steer_accel_rps2 * (1 + 1e-6)  # round-off of the double difference
+    m = run.result.metrics
+    assert m["constraint_violations"] == 0 and run.result.events == []
