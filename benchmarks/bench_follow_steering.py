@@ -1,11 +1,11 @@
-"""Steering in the follow loop: ``steering="icr"`` (the ICR inverse at the controller rate) vs ``"limiter"``
-(tfs_kin.wheels.SteeringLimiter at the 1 kHz tick), preview controller, on the six motions of docs/follow.md.
+"""Steering in the follow loop: ``steering="icr"`` (the ICR inverse on every tick, shaped for the servos),
+``"icr-period"`` (once per controller period) and ``"limiter"`` (tfs_kin.wheels.SteeringLimiter at the 1 kHz
+tick), preview controller, on the six motions of docs/follow.md.
 
-Run: ``.venv/bin/python benchmarks/bench_follow_steering.py [--only NAME] [--lead S] [--impulse]``. Prints, per
-motion and
-steering, the joint / subject max (mm), heading max (deg), alignment max (mm), violations, the plant's largest
+Run: ``.venv/bin/python benchmarks/bench_follow_steering.py [--only NAME] [--steering icr,icr-period,limiter]
+[--accel limits|inf|RAD_S2] [--lead S] [--impulse]``. Prints, per motion and steering, the joint / subject max (mm), heading max (deg), alignment max (mm), violations, the plant's largest
 steer rate (deg/s) and acceleration (deg/s^2) and the loop realtime factor (median of ``--reps`` runs; the
-ratio limiter/icr of the same run's medians). The motions are read from ``../shared/data/motion``.
+ratio of each mode to the first of the same run's medians). The motions are read from ``../shared/data/motion``.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ def main() -> None:
     ap.add_argument("--only", default=None)
     ap.add_argument("--reps", type=int, default=1)
     ap.add_argument("--lead", type=float, default=0.0)
-    ap.add_argument("--steering", default="icr,limiter")
+    ap.add_argument("--steering", default="icr,icr-period,limiter")
     ap.add_argument("--impulse", action="store_true", help="limiter: keep the kernel's steering-impulse slowing")
     ap.add_argument("--accel", default="limits",
                     help="plant steering servo acceleration limit: 'limits' (LIMITS, 20 rad/s^2), 'inf' or rad/s^2")
