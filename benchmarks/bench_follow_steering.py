@@ -3,9 +3,10 @@
 tick), preview controller, on the six motions of docs/follow.md.
 
 Run: ``.venv/bin/python benchmarks/bench_follow_steering.py [--only NAME] [--steering icr,icr-period,limiter]
-[--accel limits|inf|RAD_S2] [--lead S] [--impulse]``. Prints, per motion and steering, the joint / subject max (mm), heading max (deg), alignment max (mm), violations, the plant's largest
-steer rate (deg/s) and acceleration (deg/s^2) and the loop realtime factor (median of ``--reps`` runs; the
-ratio of each mode to the first of the same run's medians). The motions are read from ``../shared/data/motion``.
+[--accel limits|inf|RAD_S2] [--lead S] [--impulse]``. Prints, per motion and steering, the joint / subject
+max (mm), heading max (deg), alignment max (mm), violations, the plant's largest steer rate (deg/s) and
+acceleration (deg/s^2) and the loop realtime factor (median of ``--reps`` runs; the ratio of each mode to the
+first of the same run's medians). The motions are read from ``../shared/data/motion``.
 """
 
 from __future__ import annotations
