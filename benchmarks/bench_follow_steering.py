@@ -3,10 +3,10 @@
 tick), preview controller, on the six motions of docs/follow.md.
 
 Run: ``.venv/bin/python benchmarks/bench_follow_steering.py [--only NAME] [--steering icr,icr-period,limiter]
-[--accel limits|inf|RAD_S2] [--lead S] [--impulse]``. Prints, per motion and steering, the joint / subject
-max (mm), heading max (deg), alignment max (mm), violations, the plant's largest steer rate (deg/s) and
-acceleration (deg/s^2) and the loop realtime factor (median of ``--reps`` runs; the ratio of each mode to the
-first of the same run's medians). The motions are read from ``../shared/data/motion``.
+[--accel limits|inf|RAD_S2] [--heading course|limits] [--lead S] [--impulse]``. Prints, per motion and
+steering, the joint / subject max (mm), heading max (deg), alignment max (mm), violations, the plant's largest
+steer rate (deg/s) and acceleration (deg/s^2) and the loop realtime factor (median of ``--reps`` runs; the
+ratio of each mode to the first of the same run's medians). The motions are read from ``../shared/data/motion``.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ def main() -> None:
     ap.add_argument("--lead", type=float, default=0.0)
     ap.add_argument("--steering", default="icr,icr-period,limiter")
     ap.add_argument("--impulse", action="store_true", help="limiter: keep the kernel's steering-impulse slowing")
+    ap.add_argument("--heading", default="course", help="the preview plan's heading: course or limits")
     ap.add_argument("--accel", default="limits",
                     help="plant steering servo acceleration limit: 'limits' (LIMITS, 20 rad/s^2), 'inf' or rad/s^2")
     a = ap.parse_args()
@@ -50,7 +51,7 @@ def main() -> None:
         for steering in a.steering.split(","):
             runs = [run_follow(FollowConfig(steering=steering, bound=False, steer_lead_s=a.lead,
                                             steer_impulse_limit=a.impulse,
-                                            plant_steer_accel_rps2=accel, **kw))
+                                            plant_steer_accel_rps2=accel, preview_heading=a.heading, **kw))
                     for _ in range(a.reps)]
             m = runs[0].result.metrics
             rtf[steering] = statistics.median(r.result.metrics["loop_realtime_factor"] for r in runs)

@@ -170,3 +170,29 @@ def test_a_stalled_simplex_is_retried_with_the_interior_point_method(monkeypatch
     assert [m for m, _ in calls] == ["highs", "highs-ipm"]
     assert calls[0][1]["time_limit"] == follow_bound.HIGHS_TIME_LIMIT_S
     assert lp.solved_by == "highs-ipm" and x == pytest.approx([1.0, 0.0], abs=1e-7)
+
+
+def test_heading_plan_keeps_the_yaw_limits_and_its_bound_is_its_own_worst_error():
+    """The heading plan (and bound) within LIMITS.platform_yaw_rate_rps / _accel_rps2: a torso turning at
+    1.5x the yaw-rate limit for 1.5 s (plus a 1 Hz sway) cannot be followed exactly; a slow one can."""
+    from tfs_kin.params import LIMITS
+    from tfs_kin.studies.follow_bound import HEADING_TOL_RAD, course_heading, heading_plan
+
+    t = np.arange(0.0, 6.0, 1e-3)
+    rate = 1.5 * LIMITS.platform_yaw_rate_rps
+    turn = rate * np.clip(t - 2.0, 0.0, 1.5)
+    yaw = turn + np.radians(3.0) * np.sin(2 * np.pi * t)
+    plan, best = heading_plan(t, yaw)
+    w = np.gradient(plan, t)
+    acc = np.diff(w) / 1e-3
+    assert np.abs(w).max() <= LIMITS.platform_yaw_rate_rps * (1 + 1e-3) + 1e-3
+    assert np.abs(acc[5:-5]).max() <= LIMITS.platform_yaw_accel_rps2 * (1 + 1e-2) + 0.05  # finite differences
+    worst = np.abs(plan - yaw).max()
+    assert best > np.radians(5.0)  # 0.5 rad/s too fast for 1.5 s: the limits must show
+    assert best <= worst + 1e-6 and worst <= max(best, HEADING_TOL_RAD) + 1e-3
+    # a slow turn: the plan is the course, the bound that of the sway alone
+    slow = 0.2 * np.clip(t - 2.0, 0.0, 1.5) + np.radians(3.0) * np.sin(2 * np.pi * t)
+    plan2, best2 = heading_plan(t, slow)
+    assert best2 < np.radians(3.0)
+    course = course_heading(t, slow)
+    assert np.abs(plan2 - course)[200:-200].max() < np.radians(0.5)

@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pytest
 
-from tfs_kin.errors import InfeasibleError
 from tfs_kin.params import LIMITS
 from tfs_kin.studies import follow_kernel as FK
 from tfs_kin.studies.follow import ACTIVITIES, STEER_HOLD_SPEED_MPS, FollowConfig, _presteer_table, run_follow
@@ -75,13 +74,7 @@ def test_a_standing_subject_does_not_spin_the_wheels(gait):
     assert gait.result.metrics["joint_error_max_mm"] <= 5.0
 
 
-# known bug (found 2026-12-17, open on issue 9): the preview plan's LP is infeasible on the synthetic chair rise
-_CASES = [pytest.param(a, marks=pytest.mark.xfail(raises=InfeasibleError, strict=True,
-                                                  reason="preview LP infeasible on chair-rise (issue 9 note)"))
-          if a == "chair-rise" else a for a in ACTIVITIES]
-
-
-@pytest.mark.parametrize("activity", _CASES)
+@pytest.mark.parametrize("activity", ACTIVITIES)
 def test_steering_keeps_its_rate_and_acceleration_limits_on_every_tick(activity):
     run = run_follow(FollowConfig(activity=activity, duration_s=4.0, bound=False))
     dt = run.config.dt
@@ -91,3 +84,22 @@ def test_steering_keeps_its_rate_and_acceleration_limits_on_every_tick(activity)
     assert np.abs(acc).max() <= LIMITS.steer_accel_rps2 * (1 + 1e-6)  # round-off of the double difference
     m = run.result.metrics
     assert m["constraint_violations"] == 0 and run.result.events == []
+
+
+def test_a_sitting_subjects_knee_beyond_the_travel_starts_in_the_beam():
+    """The chair rise starts with the knee beyond the horizontal travel at the nominal standoff: the run starts
+    with the axes at the plan's margin and the platform moved the rest (the plan's LP was infeasible when the
+    start sat on the travel's end, inside the margin it must keep)."""
+    import tfs_kin as tk
+    from tfs_kin.studies.follow_control import START_MARGIN_M, StationGeometry
+
+    geo = StationGeometry(tk.load_tfs("2miwd"))
+    torso = np.array([0.0, 0.0, 0.0])
+    far = np.array([geo.chest_xy[0] + 2.0, 0.0, 0.5])  # a joint 2 m ahead: far beyond the travel
+    clipped, started = geo.station(torso, far), geo.station(torso, far, START_MARGIN_M)
+    assert clipped[3] == geo.axis_hi[1] and started[3] == pytest.approx(geo.axis_hi[1] - START_MARGIN_M)
+    # the beam still on the joint: axis + platform shift = what the axis alone would need
+    assert started[0] + started[3] == pytest.approx(far[0] - geo.bc_x0)
+    run = run_follow(FollowConfig(activity="chair-rise", duration_s=3.0))
+    m = run.result.metrics
+    assert m["joint_error_max_mm"] < 5.0 and m["constraint_violations"] == 0

@@ -61,7 +61,14 @@ from ..report import StudyResult
 from ..validation import choice, finite_scalar
 from . import follow_kernel as FK
 from .follow_axes import AxisPairServo
-from .follow_control import CONTROLLERS, StationController, StationGeometry, WholeBodyController
+from .follow_control import (
+    AXIS_REF_MARGIN_M,
+    CONTROLLERS,
+    START_MARGIN_M,
+    StationController,
+    StationGeometry,
+    WholeBodyController,
+)
 from .follow_motion import JOINTS, SIDES, SubjectMotion, subject_motion
 from .follow_sensors import SensorConfig, SensorFeed, SensorStreams
 
@@ -82,9 +89,6 @@ POSE_ERR_SAT_M = 0.3
 POSE_ERR_SAT_RAD = 0.3
 #: alignment deviation beyond which a tick counts as a constraint violation (the encoder watchdog's tolerance)
 ALIGNMENT_TOL_M = 0.005
-#: the axes' reference stays this far inside the soft limits (LIMITS.soft_limit_margin_m from the end stops),
-#: so that the servo's overshoot cannot trip the supervisor's soft-limit interlock (assumption: 10 mm)
-AXIS_REF_MARGIN_M = 0.01
 #: largest change of an axis pair's differential velocity that one tick's steer step may cause through the
 #: lateral tyre impulse, per second (m/s^2): well inside what the alignment law can absorb (two horizontal
 #: axes: ~46 m/s^2 differential at 10 V). Near the 2-MIWD singular steering (both wheels across the
@@ -161,6 +165,12 @@ class FollowConfig:
     #: assumption), so the plant's steer angles keep both the rate and the acceleration limit on every tick.
     #: ``math.inf`` (or "inf"): the rate-only servo of the first version, which starts and stops within a tick
     plant_steer_accel_rps2: float | str | None = None
+    #: the preview plan's heading: "course" (default: the torso heading low-passed at 0.5 Hz, which in fast
+    #: turns exceeds LIMITS.platform_yaw_rate_rps) or "limits" (:func:`.follow_bound.heading_plan`: the course
+    #: within the platform's yaw-rate and yaw-acceleration limits). Measured (docs/follow.md, ninth pass):
+    #: "limits" halves the CMU turn's subject error (63.9 -> 32.2 mm) but trips the misalignment interlock on
+    #: the Camargo U-turn (its start crosses the 2-MIWD singular steering), so it is not the default
+    preview_heading: str = "course"
 
     def checked(self) -> FollowConfig:
         choice(self.activity, "activity", ACTIVITIES)
@@ -170,6 +180,7 @@ class FollowConfig:
         choice(self.controller, "controller", CONTROLLERS)
         choice(self.params, "params", PARAM_SETS)
         choice(self.steering, "steering", STEERING_MODES)
+        choice(self.preview_heading, "preview_heading", ("course", "limits"))
         finite_scalar(self.dt, "dt", positive=True)
         finite_scalar(self.controller_hz, "controller_hz", positive=True)
         finite_scalar(self.steer_lead_s, "steer_lead_s", nonnegative=True)
@@ -315,9 +326,16 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     streams = SensorStreams(sc, mot.duration_s, seed=cfg.seed)
 
     # --- start on station, moving with the subject (a recording may start mid-stride) ------------------
-    ref_p = geo.station(mot.torso[0], mot.joint[0])
+    # (the preview plan's start: its planned heading, which begins at the torso's with the torso's rate)
+    tor0 = mot.torso
+    if cfg.controller == "preview" and cfg.preview_heading == "limits":
+        from .follow_bound import platform_heading
+
+        tor0 = mot.torso.copy()
+        tor0[:, 2] = platform_heading(mot)[0]
+    ref_p = geo.station(tor0[0], mot.joint[0], START_MARGIN_M)
     h0 = min(int(round(0.2 / dt)), K - 1)  # 0.2 s: the heading of a recording is noisy at the frame rate
-    ref_v = (geo.station(mot.torso[h0], mot.joint[h0]) - ref_p) / (h0 * dt)
+    ref_v = (geo.station(tor0[h0], mot.joint[h0], START_MARGIN_M) - ref_p) / (h0 * dt)
     q0 = robot.neutral()
     q0[0], q0[1], q0[2], q0[3] = ref_p[0], ref_p[1], math.cos(ref_p[2]), math.sin(ref_p[2])
     for k, a in enumerate(("rx", "lx", "rz", "lz")):
@@ -345,7 +363,8 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
 
         cap_mm = cfg.preview_joint_cap_mm
         plan0 = time.perf_counter()
-        ctrl = PreviewController(mot, plant, geo, AXIS_REF_MARGIN_M + 1e-3, reaction=cfg.preview_reaction,
+        ctrl = PreviewController(mot, plant, geo, START_MARGIN_M, reaction=cfg.preview_reaction,
+                                 heading=cfg.preview_heading,
                                  joint_cap_m=None if cap_mm is None else 1e-3 * cap_mm)
         ctrl.dt_s = dt
         plan_wall = time.perf_counter() - plan0

@@ -16,14 +16,19 @@ the forces boxed by the amplifier saturation ``|F| <= C u_max``. Each program mi
   reaction is thrust too), lateral offset constrained;
 * **both at once** -- the least subject error with the joint error capped at the goal, and the reverse
   (:data:`JOINT_GOAL_MM`, :data:`SUBJECT_GOAL_MM`): whether the two goals are reachable together;
-* **heading** -- the platform yaw against the torso heading with the wheels' yaw authority boxed
-  (:func:`_heading_bound`): shows when a turn is faster than any steering of the drives can follow.
+* **heading** -- the platform yaw against the torso heading within the platform's yaw-rate and
+  yaw-acceleration limits (:func:`heading_plan`, stage 1): shows when the torso turns faster than any
+  controller that keeps those limits can follow. (The first version boxed the drives' yaw torque instead;
+  that is no bound for a moving platform, whose lateral tyre forces turn it without drive torque: a run beat
+  it by 2 degrees.)
 
 Simplifications: one force box per world axis instead of the per-wheel budget (a relaxation), the platform's
 yaw equal to the subject's *course* (the torso heading low-passed at ``COURSE_CUTOFF_HZ``; the heading error
 is reported separately), centripetal terms of the axes neglected, no sensor noise or latency, the run's
-initial state. The figures are therefore the best achievable *for a platform that faces along the course*;
-a controller that lets the heading deviate more can, in principle, do better on the standoff metric.
+initial state. The figures are therefore the best achievable *for a platform that faces along the course*; a
+controller that lets the heading deviate more can, in principle, do better on the standoff metric. The heading
+bound holds for a controller that keeps the platform's yaw limits: a run whose platform turned faster
+(``platform_yaw_rate_max_rps`` in the metrics) is outside its premise.
 When the achieved error is close to the bound the hardware is the limit; far above it, the controller is.
 """
 
@@ -37,6 +42,7 @@ from scipy.optimize import linprog
 
 from ..errors import InfeasibleError
 from ..params import LIMITS
+from .follow_control import START_MARGIN_M
 
 #: half-width the chest may move sideways between the wings (m): assumption, wing gap 1.0 m minus a 0.5 m
 #: wide torso
@@ -68,6 +74,93 @@ def course_heading(t, heading):
     if heading.size <= 3 * max(len(a), len(b)):
         return heading.copy()
     return filtfilt(b, a, heading)
+
+
+#: the heading plan follows the course wherever the course stays this close to the torso heading (rad): the
+#: gait's yaw sway (3-4 degrees on the recorded straight walks) is not followed
+HEADING_TOL_RAD = math.radians(5.0)
+
+
+def heading_plan(t, torso_yaw, step_s: float = 0.02, solver=None, plan: bool = True):
+    """The platform's planned heading (K,) at the times ``t`` (s) for the torso heading ``torso_yaw`` (K,, rad,
+    unwrapped), and the smallest worst heading error (rad) within the platform's yaw limits.
+
+    Two LPs on a grid of ``step_s``, yaw ``th`` with piecewise-constant yaw acceleration ``a`` (exact:
+    ``th+ = th + h w + h^2 a / 2``, ``w+ = w + h a``), ``|w| <= LIMITS.platform_yaw_rate_rps``,
+    ``|a| <= LIMITS.platform_yaw_accel_rps2``, starting at the torso's heading and its 0.2 s slope (the loop's
+    start; a faster start may slow at the acceleration limit): (1) ``t* = min max_k |th_k - torso_k|`` -- the
+    heading bound of any controller that keeps the platform's yaw limits; (2) the plan: the least mean
+    ``|th_k - course_k|`` (the course: :func:`course_heading`) with ``|th_k - torso_k| <= max(t*, HEADING_TOL_RAD)``.
+    Where the course turns within the limits and within the tolerance (straight walks), the plan is the
+    course; in a turn faster than the yaw limits it leaves the course only as far as the torso needs.
+    ``plan=False``: stage (1) alone, returns ``(None, t*)``."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(torso_yaw, dtype=float)
+    dt = float(t[1] - t[0])
+    stride = max(1, int(round(step_s / dt)))
+    idx = np.arange(0, t.size, stride)
+    if idx[-1] != t.size - 1:
+        idx = np.append(idx, t.size - 1)
+    hs = np.diff(t[idx])
+    N = idx.size - 1
+    target = y[idx]
+    course = course_heading(t, y)[idx]
+    rate, acc = LIMITS.platform_yaw_rate_rps, LIMITS.platform_yaw_accel_rps2
+    h0 = min(int(round(0.2 / dt)), t.size - 1)
+    w0 = float(y[h0] - y[0]) / (h0 * dt) if h0 > 0 else 0.0
+    w_hi = np.maximum(rate, abs(w0) - acc * (t[idx] - t[0]))  # a start above the limit slows at the limit
+
+    def program():
+        lp = _LP(solver)
+        th, w, a = lp.var(N + 1), lp.var(N + 1, -w_hi, w_hi), lp.var(N, -acc, acc)
+        k = np.arange(N)
+        lp.add_eq(np.stack([th[k + 1], th[k], w[k], a[k]], axis=1),
+                  np.stack([np.ones(N), -np.ones(N), -hs, -0.5 * hs**2], axis=1), np.zeros(N))
+        lp.add_eq(np.stack([w[k + 1], w[k], a[k]], axis=1), np.stack([np.ones(N), -np.ones(N), -hs], axis=1),
+                  np.zeros(N))
+        lp.add_eq(np.array([th[0]]), [1.0], [target[0]])
+        lp.add_eq(np.array([w[0]]), [1.0], [w0])
+        return lp, th, w, a
+
+    one = np.ones(N + 1)
+    lp, th, w, a = program()
+    tt = lp.var(1, 0.0)
+    cols = np.stack([th, np.full(N + 1, tt[0])], axis=1)
+    lp.add_ub(cols, np.stack([one, -one], axis=1), target)
+    lp.add_ub(cols, np.stack([-one, -one], axis=1), -target)
+    c = np.zeros(lp.n)
+    c[tt[0]] = 1.0
+    best = float(lp.minimize(c, "heading bound")[tt[0]])
+    if not plan:
+        return None, best
+    lp, th, w, a = program()
+    tol = max(best * (1.0 + 1e-6) + 1e-6, HEADING_TOL_RAD)
+    lp.add_ub(th[:, None], one[:, None], target + tol)
+    lp.add_ub(th[:, None], -one[:, None], -(target - tol))
+    e = lp.var(N + 1, 0.0)
+    cols = np.stack([th, e], axis=1)
+    lp.add_ub(cols, np.stack([one, -one], axis=1), course)
+    lp.add_ub(cols, np.stack([-one, -one], axis=1), -course)
+    c = np.zeros(lp.n)
+    c[e] = 1.0 / (N + 1)
+    x = lp.minimize(c, "heading plan")
+    # the plan at every time: exact within each grid step (constant acceleration)
+    seg = np.clip(np.searchsorted(t[idx], t, side="right") - 1, 0, N - 1)
+    tau = t - t[idx][seg]
+    plan = x[th][seg] + x[w][seg] * tau + 0.5 * x[a][seg] * tau**2
+    return plan, best
+
+
+def platform_heading(mot):
+    """:func:`heading_plan` of a :class:`~.follow_motion.SubjectMotion`, computed once per motion."""
+    cached = getattr(mot, "_heading_plan", None)
+    if cached is None:
+        cached = heading_plan(mot.t, mot.torso[:, 2])
+        try:
+            object.__setattr__(mot, "_heading_plan", cached)
+        except (AttributeError, TypeError):
+            pass
+    return cached
 
 
 def _zoh(m: float, b: float, h: float):
@@ -328,7 +421,8 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None, solver: str 
     h = stride * dt
     j = mot.joint[idx]
     ch = mot.chest[idx]
-    yaw = course_heading(mot.t, mot.torso[:, 2])[idx]
+    course = course_heading(mot.t, mot.torso[:, 2])
+    yaw = course[idx]
     hx, hy = np.cos(yaw), np.sin(yaw)
     nx, ny = -hy, hx
     N = idx.size - 1
@@ -343,10 +437,10 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None, solver: str 
     Fa = lx.force_per_volt_n * max(abs(v) for v in lx.saturation_v)
     # initial state: on station, moving with the subject, as the simulation starts (same 0.2 s window)
     tor = mot.torso.copy()
-    tor[:, 2] = course_heading(mot.t, mot.torso[:, 2])
-    st0 = geo.station(tor[0], mot.joint[0])
+    tor[:, 2] = course
+    st0 = geo.station(tor[0], mot.joint[0], START_MARGIN_M)
     h0 = min(int(round(0.2 / dt)), mot.t.size - 1)
-    v0 = (geo.station(tor[h0], mot.joint[h0]) - st0) / (h0 * dt)
+    v0 = (geo.station(tor[h0], mot.joint[h0], START_MARGIN_M) - st0) / (h0 * dt)
     cx0, cy0 = geo.chest_xy
 
     def platform(lp, va=None, vmax=None):
@@ -480,41 +574,6 @@ def feasibility_bound(mot, plant, geo, step_s: float | None = None, solver: str 
     # is the norm of x and z, so this is still a necessary condition)
     s_at_j = out["subject_error_at_joint_goal_max_mm"]
     out["goals_jointly_feasible"] = bool(s_at_j is not None and s_at_j <= sg and bz * 1e3 <= jg)
-    # the loop's own initial yaw and yaw rate: the raw torso heading and its 0.2 s slope (follow.run_follow)
-    w0 = float(mot.torso[h0, 2] - mot.torso[0, 2]) / (h0 * dt)
-    out["heading_error_max_deg"] = math.degrees(_heading_bound(lp_n=N, h=h, M=M, plant=plant, mot=mot, idx=idx,
-                                                                yaw0=float(mot.torso[0, 2]), w0=w0, solver=solver))
+    # the heading: within the platform's yaw-rate and yaw-acceleration limits (heading_plan, stage 1)
+    out["heading_error_max_deg"] = math.degrees(heading_plan(mot.t, mot.torso[:, 2], solver=solver, plan=False)[1])
     return out
-
-
-def _heading_bound(lp_n, h, M, plant, mot, idx, yaw0, w0, solver=None) -> float:
-    """Smallest max |platform yaw - torso heading| (rad) the wheels' yaw authority allows (perfect preview).
-
-    Relaxed yaw channel ``I w' + b_w w = tau``, ``|tau| <= sum_i F_i r_i``: ``I`` is the yaw inertia about the
-    centre of mass (``M_ww - (M_xw^2 + M_yw^2) / m``, the smallest the platform can show), ``F_i`` each drive's
-    saturated force, ``r_i`` its distance from the centre of mass (the largest lever a wheel force can have),
-    and no damping (``b_w`` -> 0: friction only slows a turn). Every steering of the real drives is inside
-    this box, so the figure is a lower bound of the heading error of any controller (for the mass matrix at
-    the plant's present axis positions).
-    """
-    m = float(M[0, 0])
-    inertia = float(M[2, 2] - (M[0, 2] ** 2 + M[1, 2] ** 2) / m)
-    com = np.array([-M[1, 2] / m, M[0, 2] / m])  # (x, y) of the centre of mass in base_link
-    r = np.hypot(plant.wheels[:, 0] - com[0], plant.wheels[:, 1] - com[1])
-    f_wheel = plant.c_wheel * max(abs(v) for v in plant.sat_drive)
-    tau_max = float(f_wheel * r.sum())
-    b_w = 1e-6 * inertia  # ~0: the exact ZOH below needs b > 0
-    Aw, Bw = _zoh(inertia, b_w, h)
-    target = mot.torso[idx, 2]
-    lp = _LP(solver)
-    th, w = lp.var(lp_n + 1), lp.var(lp_n + 1)
-    tau = lp.var(lp_n, -tau_max, tau_max)
-    _dyn(lp, th, w, tau, Aw, Bw)
-    lp.add_eq(np.array([th[0]]), [1.0], [yaw0])
-    lp.add_eq(np.array([w[0]]), [1.0], [w0])
-    t = lp.var(1, 0.0)
-    one = np.ones(lp_n + 1)
-    cols = np.stack([th, np.full(lp_n + 1, t[0])], axis=1)
-    lp.add_ub(cols, np.stack([-one, -one], axis=1), -target)
-    lp.add_ub(cols, np.stack([one, -one], axis=1), target)
-    return float(lp.solve(t)[t[0]])

@@ -25,6 +25,12 @@ from ..errors import ModelError
 from ..params import GEOMETRY, LIMITS
 
 CONTROLLERS = ("preview", "wholebody", "station", "pd")
+#: the axes' reference stays this far inside the soft limits (LIMITS.soft_limit_margin_m from the end stops),
+#: so that the servo's overshoot cannot trip the supervisor's soft-limit interlock (assumption: 10 mm)
+AXIS_REF_MARGIN_M = 0.01
+#: the preview plan keeps its axes this far inside the travel (1 mm inside the servo's reference margin), and a
+#: run starts there (:meth:`StationGeometry.station` with a margin): the plan's LP must be able to hold its start
+START_MARGIN_M = AXIS_REF_MARGIN_M + 1e-3
 
 
 class StationGeometry:
@@ -48,15 +54,28 @@ class StationGeometry:
         self.axis_lo = np.asarray(lo, dtype=float) + m
         self.axis_hi = np.asarray(hi, dtype=float) - m
 
-    def station(self, torso, joint) -> np.ndarray:
-        """Reference (7,) [x, y, yaw, rx, lx, rz, lz] on station for torso (x, y, yaw) and joint (x, y, z)."""
+    def station(self, torso, joint, margin_m: float | None = None) -> np.ndarray:
+        """Reference (7,) [x, y, yaw, rx, lx, rz, lz] on station for torso (x, y, yaw) and joint (x, y, z): the
+        platform at the nominal standoff from the chest, the horizontal axes under the joint along the heading
+        (``a = (j - b) . h - x_bc``), the vertical axes at the joint's height, each clipped to its travel.
+
+        ``margin_m`` (m; None: the clip alone): where the joint is beyond the horizontal travel shrunk by
+        ``margin_m`` at each end, the axes stop there and the platform moves the rest along its heading, so the
+        joint stays in the beam at the cost of the standoff (a sitting subject's knee lies beyond the travel
+        at the nominal standoff). Used for a run's starting state, which the plan's LP must be able to hold."""
         x, y, yaw = float(torso[0]), float(torso[1]), float(torso[2])
         c, s = math.cos(yaw), math.sin(yaw)
         cx, cy = self.chest_xy
         bx = x - (c * cx - s * cy)
         by = y - (s * cx + c * cy)
         jx = c * (joint[0] - bx) + s * (joint[1] - by)
-        ax = min(max(jx - self.bc_x0, self.axis_lo[1]), self.axis_hi[1])
+        lo, hi = self.axis_lo[1], self.axis_hi[1]
+        if margin_m is not None:
+            lo, hi = lo + margin_m, hi - margin_m
+        ax = min(max(jx - self.bc_x0, lo), hi)
+        if margin_m is not None:
+            rest = jx - self.bc_x0 - ax
+            bx, by = bx + c * rest, by + s * rest
         az = min(max(float(joint[2]), self.axis_lo[3]), self.axis_hi[3])
         return np.array([bx, by, yaw, ax, ax, az, az])
 

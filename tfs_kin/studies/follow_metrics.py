@@ -86,6 +86,8 @@ def follow_metrics(series, mot, plant, geo, limiter=None) -> dict:
     acc = np.diff(rate, axis=0) / dt if rate.shape[0] > 1 else np.zeros_like(rate)
     out["steer_rate_max_dps"] = float(np.degrees(np.abs(rate).max()))
     out["steer_accel_max_dps2"] = float(np.degrees(np.abs(acc).max())) if acc.size else 0.0
+    #: the platform's largest yaw rate (rad/s): the heading bound assumes LIMITS.platform_yaw_rate_rps
+    out["platform_yaw_rate_max_rps"] = float(np.abs(series["nu"][:, 2]).max())
     out["slip_residual_max_mps"] = float(series["slip"].max())
     out["steering_limited_s"] = float(np.count_nonzero(series["twist_excess"] > 1e-6) * dt)
     max_rate = getattr(limiter, "max_steer_rate", LIMITS.steer_rate_rps)

@@ -14,7 +14,9 @@ axis, and one for the vertical axis, over the whole motion::
 
 The min-max term keeps the worst error at the bound; the mean terms pick, among the many min-max optima, the
 one that stays close to the subject everywhere (a pure min-max optimum may wander anywhere inside the bound).
-The platform's yaw is the subject's course (:func:`.follow_bound.course_heading`). The plan is sampled with
+The platform's yaw is the subject's course (:func:`.follow_bound.course_heading`), or with ``heading="limits"``
+the planned heading of :func:`.follow_bound.heading_plan` (the course within the platform's yaw-rate and
+yaw-acceleration limits). The plan is sampled with
 C2 splines (:class:`scipy.interpolate.CubicSpline`) and returned by :meth:`PreviewController.plan` as the
 reference (position + velocity) of the 7 DOFs; the loop's servos then track it (feed-forward of the
 reference acceleration, feedback on the encoders of the platform pose and the axes). Feeding the sensed
@@ -32,7 +34,18 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from ..params import LIMITS
-from .follow_bound import _LP, LATERAL_M, _axis_reaction, _dyn, _horizontal_axis, _platform_dyn, _zoh, course_heading
+from .follow_bound import (
+    _LP,
+    LATERAL_M,
+    _axis_reaction,
+    _dyn,
+    _horizontal_axis,
+    _platform_dyn,
+    _zoh,
+    course_heading,
+    platform_heading,
+)
+from .follow_control import START_MARGIN_M
 
 #: weight of the standoff's worst error against the joint's (the image matters most)
 W_S = 0.1
@@ -64,7 +77,7 @@ W_SPEED_RESERVE = 1.0
 
 
 def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float = 0.0, reaction: bool = True,
-                 solver: str | None = None, joint_cap_m: float | None = None) -> dict:
+                 solver: str | None = None, joint_cap_m: float | None = None, heading: str = "course") -> dict:
     """Optimal reference trajectories for the whole motion ``mot`` (module doc). Returns a dict of arrays on
     the LP grid: ``t`` (s), ``x``, ``y`` (m, world), ``a`` (horizontal axis, m), ``z`` (vertical axis, m) and
     their velocities ``vx``, ``vy``, ``va``, ``vz`` (m/s), plus the planned worst errors ``joint_x_mm``,
@@ -88,7 +101,7 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
     N = idx.size - 1
     j, ch = mot.joint[idx], mot.chest[idx]
     tor = mot.torso.copy()
-    tor[:, 2] = course_heading(mot.t, mot.torso[:, 2])
+    tor[:, 2] = platform_heading(mot)[0] if heading == "limits" else course_heading(mot.t, mot.torso[:, 2])
     yaw = tor[idx, 2]
     hx, hy = np.cos(yaw), np.sin(yaw)
     nx, ny = -hy, hx
@@ -103,9 +116,9 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
     lxc = plant.channels["lx"]
     Aa, Ba = _zoh(m_a, lxc.damping_n_s_per_m, h)
     Fa = share * lxc.force_per_volt_n * max(abs(v) for v in lxc.saturation_v)
-    st0 = geo.station(tor[0], mot.joint[0])
+    st0 = geo.station(tor[0], mot.joint[0], START_MARGIN_M)
     h0 = min(int(round(0.2 / dt)), mot.t.size - 1)
-    v0 = (geo.station(tor[h0], mot.joint[h0]) - st0) / (h0 * dt)
+    v0 = (geo.station(tor[h0], mot.joint[h0], START_MARGIN_M) - st0) / (h0 * dt)
     cx0, cy0 = geo.chest_xy
     one = np.ones(N + 1)
 
@@ -210,9 +223,10 @@ class PreviewController:
     position, velocity and acceleration on every tick of ``mot.t`` (the loop feeds the acceleration forward)."""
 
     def __init__(self, mot, plant, geo, margin_m: float = 0.0, reaction: bool = True,
-                 joint_cap_m: float | None = None):
+                 joint_cap_m: float | None = None, heading: str = "course"):
         self.geo = geo
-        self.lp = pl = preview_plan(mot, plant, geo, margin_m=margin_m, reaction=reaction, joint_cap_m=joint_cap_m)
+        self.lp = pl = preview_plan(mot, plant, geo, margin_m=margin_m, reaction=reaction, joint_cap_m=joint_cap_m,
+                                    heading=heading)
         t = mot.t
         P, V, A = np.empty((t.size, 7)), np.empty((t.size, 7)), np.empty((t.size, 7))
         for i, key in ((0, "x"), (1, "y"), (3, "a"), (5, "z")):
