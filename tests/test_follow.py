@@ -47,6 +47,8 @@ def test_invariants_of_the_time_series(gait_run):
     assert np.all(s["axes"] >= plant_lo - 1e-9) and np.all(s["axes"] <= [0.4, 0.4, 1.35, 1.35])
     rate = np.diff(np.unwrap(s["steer"], axis=0), axis=0) / 1e-3
     assert np.abs(rate).max() <= tk.params.LIMITS.steer_rate_rps * (1 + 1e-9)
+    # the steering servos' acceleration limit too (the physical servo is the default plant)
+    assert np.abs(np.diff(rate, axis=0) / 1e-3).max() <= tk.params.LIMITS.steer_accel_rps2 * (1 + 1e-6)
     assert np.all(np.isfinite(s["pose"])) and np.all(np.isfinite(s["nu"]))
 
 
@@ -109,6 +111,9 @@ def test_variants_joints_and_controllers_run(variant, joint, side, controller):
     assert run.result.inputs["joint_name"] == f"{joint}_{side}"
     assert run.series["steer"].shape[1] == (4 if variant == "4miwd" else 2)
     assert np.all(np.isfinite(run.series["pose"]))
+    rate = np.diff(np.unwrap(run.series["steer"], axis=0), axis=0) / 1e-3
+    assert np.abs(rate).max() <= tk.params.LIMITS.steer_rate_rps * (1 + 1e-9)
+    assert np.abs(np.diff(rate, axis=0) / 1e-3).max() <= tk.params.LIMITS.steer_accel_rps2 * (1 + 1e-6)
 
 
 def test_synthetic_knee_has_no_one_frame_jump():

@@ -103,3 +103,17 @@ def test_a_sitting_subjects_knee_beyond_the_travel_starts_in_the_beam():
     run = run_follow(FollowConfig(activity="chair-rise", duration_s=3.0))
     m = run.result.metrics
     assert m["joint_error_max_mm"] < 5.0 and m["constraint_violations"] == 0
+
+
+def test_the_rate_only_servo_survives_a_json_round_trip():
+    """JSON has no infinity (the report writes null, which reads back as LIMITS): inputs() writes "inf"."""
+    import json
+
+    cfg = FollowConfig(plant_steer_accel_rps2=math.inf)
+    d = json.loads(json.dumps(cfg.inputs()))
+    assert d["plant_steer_accel_rps2"] == "inf"
+    back = FollowConfig(plant_steer_accel_rps2=d["plant_steer_accel_rps2"]).checked()
+    assert back.steer_accel_rps2 == math.inf
+    assert FollowConfig().steer_accel_rps2 is None  # default: LIMITS (the physical servo)
+    with pytest.raises(Exception, match="plant_steer_accel_rps2"):
+        FollowConfig(plant_steer_accel_rps2="fast").checked()
