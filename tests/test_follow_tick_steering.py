@@ -32,6 +32,20 @@ def test_each_wheel_stays_on_the_branch_nearer_its_last_command():
     assert np.allclose(cmd, 2 * math.pi + math.atan2(0.1, 0.5))
 
 
+def test_a_goal_that_swept_round_is_reached_by_reversing_the_drive():
+    """The branch of the last goal unless the other one is nearer the wheel by more than 2 FLIP_HYST_RAD."""
+    cmd = np.empty(2)
+    presteer = np.full((1, 2), np.nan)
+    last = np.array([1.6, 1.6])  # the goal swept round while the wheels lag at 0
+    wheel = np.zeros(2)
+    tw = 0.5 * np.array([math.cos(2.0), math.sin(2.0), 0.0])  # heading 2.0 rad: 115 degrees from the wheels
+    FK.tick_steering(tw, 0, presteer, wheel, last, _lp(), WHEELS, cmd, False)
+    assert np.allclose(cmd, 2.0 - math.pi)  # 65 degrees the other way, drive reversed
+    near = np.array([1.2, 1.2])  # 2.0 rad is 46 degrees from these wheels: the goal's own branch
+    FK.tick_steering(tw, 0, presteer, near, last, _lp(), WHEELS, cmd, False)
+    assert np.allclose(cmd, 2.0)
+
+
 def test_below_the_hold_speed_the_wheels_keep_or_preset_their_headings():
     cmd = np.empty(2)
     last = np.array([0.2, -0.3])

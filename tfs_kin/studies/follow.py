@@ -76,8 +76,10 @@ ACTIVITIES = ("gait", "curvilinear-walk", "chair-rise", "deep-knee-bend", "step-
 VARIANTS = ("2miwd", "4miwd")
 STEERING_MODES = ("icr", "icr-period", "limiter")
 #: below this wheel speed (m/s, the fastest wheel of the steering twist) the twist's direction is a standing
-#: subject's sway, not a course: the wheels keep their headings, or turn to those of the plan's next motion
-STEER_HOLD_SPEED_MPS = 0.02
+#: subject's sway or a small step, not a course: the wheels keep their headings, or turn to those of the
+#: plan's next motion faster than twice this. Measured: 0.02 let a plan's 0.06 m/s step back before a 1.4 m/s
+#: walk (envelope, R = 4 m) sweep the wheels round (joint 299 mm); 0.05: 3.8 mm, the six motions unchanged
+STEER_HOLD_SPEED_MPS = 0.05
 #: how far ahead the preview plan is searched for the next motion whose headings the wheels pre-set (s)
 PRESTEER_HORIZON_S = 3.0
 PARAM_SETS = ("identified", "walk-calibrated")

@@ -31,6 +31,8 @@ N_LP = 25
 CNT_SLOWED, CNT_HELD, CNT_RUN, CNT_SHAPED, CNT_STEER_HOLD = range(5)
 #: then the steering shaper's state (``lp[LP_TICK_STEER]``): shaped command (n), its rate (n), last goal (n)
 N_CNT = 5
+#: hysteresis of the branch choice against the wheel's heading (rad)
+FLIP_HYST_RAD = math.radians(10.0)
 
 
 def n_counters(n_wheels: int) -> int:
@@ -77,11 +79,14 @@ def twist_command(q, ref_p, ref_v, lp, wheels):
 def tick_steering(tw, k, presteer, steer, last, lp, wheels, cmd, was_held):
     """Steer commands (n,) of one tick from the ICR inverse of the twist ``tw`` (3, base frame; eq 1:
     ``u_i = (vx - wz y_i, vy + wz x_i)``, angle ``atan2(u_y, u_x)``), each wheel on the branch (``+- pi``) nearer
-    its previous command ``last`` so that the command is continuous. Below the hold speed (``lp[LP_HOLD_SPEED]``,
-    every wheel's ``|u_i|``) the twist's direction is noise (a standing subject's sway): the wheels turn to
-    ``presteer[k]`` (the headings of the plan's next motion, NaN: none known) or keep their commands; once held
-    (``was_held``) they are released above twice the hold speed (hysteresis). Writes ``cmd`` and returns True
-    where the steering was held or pre-set."""
+    its previous command ``last`` so that the command is continuous, unless the other branch is nearer the
+    wheel's present heading ``steer`` by more than ``2 FLIP_HYST_RAD``: then the drive reverses instead of the
+    wheel chasing a direction that sweeps round (a twist that passes near zero, e.g. a plan that steps back
+    before it walks off: measured, the wheels turned 150 degrees and the platform fell 300 mm behind).
+    Below the hold speed (``lp[LP_HOLD_SPEED]``, every wheel's ``|u_i|``) the twist's direction is noise (a
+    standing subject's sway, a small step): the wheels turn to ``presteer[k]`` (the headings of the plan's next
+    motion, NaN: none known) or keep their commands; once held (``was_held``) they are released above twice
+    the hold speed (hysteresis). Writes ``cmd`` and returns True where the steering was held or pre-set."""
     n = steer.shape[0]
     top = 0.0
     for i in range(n):
@@ -100,7 +105,11 @@ def tick_steering(tw, k, presteer, steer, last, lp, wheels, cmd, was_held):
             d -= math.pi
         elif d < -0.5 * math.pi:
             d += math.pi
-        cmd[i] = last[i] + d
+        g = last[i] + d
+        e = wrap(g - steer[i])
+        if abs(e) > 0.5 * math.pi + FLIP_HYST_RAD:  # the other branch is nearer the wheel: drive reversed instead
+            g -= math.pi if e > 0.0 else -math.pi
+        cmd[i] = g
     return held
 
 
@@ -220,7 +229,7 @@ def run_ticks(k0, k1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP, BV, BA, a
             st[PK.ST_BRAKE] = 1.0 if brakes[j] else 0.0
         # steering slowed where its lateral tyre impulse would kick the axis pairs apart (docs/follow.md)
         if tick_steer:
-            held = tick_steering(tw, k, presteer, steer, last_cmd, lp, wheels, goal, cnt[CNT_STEER_HOLD] != 0.0)
+            held = tick_steering(tw, k, presteer, sh_s, last_cmd, lp, wheels, goal, cnt[CNT_STEER_HOLD] != 0.0)
             cnt[CNT_STEER_HOLD] = 1.0 if held else 0.0
             last_cmd[:] = goal
             # shaped toward the goal along the servo's own braking law without feed-forward of the goal's rate:
