@@ -38,7 +38,7 @@ def main() -> None:
     ap.add_argument("--lead", type=float, default=0.0)
     ap.add_argument("--steering", default="icr,icr-period,limiter")
     ap.add_argument("--impulse", action="store_true", help="limiter: keep the kernel's steering-impulse slowing")
-    ap.add_argument("--heading", default="course", help="the preview plan's heading: course or limits")
+    ap.add_argument("--heading", default="limits", help="the preview plan's heading: limits (default) or course")
     ap.add_argument("--accel", default="limits",
                     help="plant steering servo acceleration limit: 'limits' (LIMITS, 20 rad/s^2), 'inf' or rad/s^2")
     a = ap.parse_args()

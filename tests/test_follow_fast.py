@@ -90,8 +90,8 @@ def walk():
 def test_compiled_loop_reproduces_the_python_loop(case, walk):
     cfg = {k: v for k, v in CONFIGS[case].items() if k in FollowConfig.__dataclass_fields__}
     # the figures were recorded with the first version's steering: the ICR inverse once per controller period
-    # ("icr-period") on the rate-only steering servo (inf)
-    cfg = {"steering": "icr-period", **cfg}
+    # ("icr-period") on the rate-only steering servo (inf), and the preview plan facing along the course
+    cfg = {"steering": "icr-period", "preview_heading": "course", **cfg}
     m = run_follow(FollowConfig(bound=False, plant_steer_accel_rps2=math.inf, **cfg), recording=walk).result.metrics
     pf = m["predicting_fraction"]
     got = dict(m, predicting_camera=pf["camera"], predicting_laser=pf["laser"])

@@ -167,12 +167,12 @@ class FollowConfig:
     #: assumption), so the plant's steer angles keep both the rate and the acceleration limit on every tick.
     #: ``math.inf`` (or "inf"): the rate-only servo of the first version, which starts and stops within a tick
     plant_steer_accel_rps2: float | str | None = None
-    #: the preview plan's heading: "course" (default: the torso heading low-passed at 0.5 Hz, which in fast
-    #: turns exceeds LIMITS.platform_yaw_rate_rps) or "limits" (:func:`.follow_bound.heading_plan`: the course
-    #: within the platform's yaw-rate and yaw-acceleration limits). Measured (docs/follow.md, ninth pass):
-    #: "limits" halves the CMU turn's subject error (63.9 -> 32.2 mm) but trips the misalignment interlock on
-    #: the Camargo U-turn (its start crosses the 2-MIWD singular steering), so it is not the default
-    preview_heading: str = "course"
+    #: the preview plan's heading: "limits" (default: :func:`.follow_bound.heading_plan`, the course within the
+    #: platform's yaw-rate and yaw-acceleration limits) or "course" (the torso heading low-passed at 0.5 Hz,
+    #: which in fast turns exceeds LIMITS.platform_yaw_rate_rps; the default before 2026-12-17). Measured
+    #: (docs/follow.md, ninth pass): "limits" halves the CMU turn's subject error (63.9 -> 29.0 mm) and keeps
+    #: its platform within 1.01 rad/s (was 1.31), the envelope keeps 31 / 30 passes with no supervisor stop
+    preview_heading: str = "limits"
 
     def checked(self) -> FollowConfig:
         choice(self.activity, "activity", ACTIVITIES)
@@ -378,8 +378,16 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         plan_wall = 0.0
     feedforward = cfg.controller != "pd"
     pre_P = pre_V = pre_A = None
+    presteer = np.full((K, plant.n), np.nan)
     if controller_used == "preview":
         pre_P, pre_V, pre_A = ctrl.P, ctrl.V, ctrl.A
+        presteer = _presteer_table(pre_P, pre_V, plant.wheels, STEER_HOLD_SPEED_MPS,
+                                   int(round(PRESTEER_HORIZON_S / dt)))
+        u0 = [math.hypot(tw0[0] - tw0[2] * y, tw0[1] + tw0[2] * x) for x, y in plant.wheels]
+        if cfg.steering == "icr" and max(u0) < STEER_HOLD_SPEED_MPS and np.isfinite(presteer[0]).all():
+            # a standing start: the wheels start on the headings of the plan's first motion, not on the ICR
+            # direction of the standing subject's sway
+            plant.reset(q0, presteer[0].copy(), np.concatenate([tw0, ref_v[3:]]))
     L = LIMITS
     vmax = [L.platform_speed_mps] * 2 + [L.platform_yaw_rate_rps]
     vmax += [L.horizontal_speed_mps] * 2 + [L.vertical_speed_mps] * 2
@@ -457,8 +465,6 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     lp[FK.LP_AXIS_FF] = float(preview_direct)
     if not preview:
         pre_P = pre_V = pre_A = np.zeros((1, 7))
-    presteer = _presteer_table(pre_P, pre_V, plant.wheels, STEER_HOLD_SPEED_MPS, int(round(PRESTEER_HORIZON_S / dt))) \
-        if preview else np.full((K, n), np.nan)
     est = _Estimators(sc, cfg.heading_process_noise, cfg.joint_process_noise)
     feed = SensorFeed(streams, mot, geo, dt, K, est, plant.q, plant.iq_axes)
 

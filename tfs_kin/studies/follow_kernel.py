@@ -241,6 +241,19 @@ def run_ticks(k0, k1, plan_p, plan_v, t_plan, pre_P, pre_V, pre_A, BP, BV, BA, a
             if jump_max < math.inf:  # the step's tyre impulse on the axis pairs (docs/follow.md)
                 jmp = PK.reprojection_jump(sh_s, st, pf, nu, M, wheels)
                 dvd = max(abs(jmp[3] - jmp[4]), abs(jmp[5] - jmp[6]))
+                # and ahead: the servos need t_stop = |w| / a to stop, so the step is also judged where the present
+                # rate would carry it by then (its impulse spread over the t_stop / dt ticks): near the 2-MIWD
+                # singular steering the impulse per step grows faster than a servo with inertia can brake
+                wtop = 0.0
+                for i in range(n):
+                    wtop = max(wtop, abs(sh_servo[1, i]))
+                t_stop = wtop / a_max if a_max < math.inf else 0.0
+                m_stop = t_stop / dt
+                if m_stop > 1.0:
+                    probe = sh_prev + sh_servo[1] * t_stop
+                    jp = PK.reprojection_jump(probe, st, pf, nu, M, wheels)
+                    dvp = max(abs(jp[3] - jp[4]), abs(jp[5] - jp[6])) / m_stop
+                    dvd = max(dvd, dvp)
                 if dvd > jump_max:  # slowed as far as the servo's acceleration allows this tick
                     cnt[CNT_SLOWED] += 1
                     r = jump_max / dvd

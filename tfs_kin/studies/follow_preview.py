@@ -14,9 +14,9 @@ axis, and one for the vertical axis, over the whole motion::
 
 The min-max term keeps the worst error at the bound; the mean terms pick, among the many min-max optima, the
 one that stays close to the subject everywhere (a pure min-max optimum may wander anywhere inside the bound).
-The platform's yaw is the subject's course (:func:`.follow_bound.course_heading`), or with ``heading="limits"``
-the planned heading of :func:`.follow_bound.heading_plan` (the course within the platform's yaw-rate and
-yaw-acceleration limits). The plan is sampled with
+The platform's yaw is the planned heading of :func:`.follow_bound.heading_plan` (``heading="limits"``, default:
+the subject's course within the platform's yaw-rate and yaw-acceleration limits), or with ``heading="course"``
+the course itself (:func:`.follow_bound.course_heading`). The plan is sampled with
 C2 splines (:class:`scipy.interpolate.CubicSpline`) and returned by :meth:`PreviewController.plan` as the
 reference (position + velocity) of the 7 DOFs; the loop's servos then track it (feed-forward of the
 reference acceleration, feedback on the encoders of the platform pose and the axes). Feeding the sensed
@@ -77,7 +77,7 @@ W_SPEED_RESERVE = 1.0
 
 
 def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float = 0.0, reaction: bool = True,
-                 solver: str | None = None, joint_cap_m: float | None = None, heading: str = "course") -> dict:
+                 solver: str | None = None, joint_cap_m: float | None = None, heading: str = "limits") -> dict:
     """Optimal reference trajectories for the whole motion ``mot`` (module doc). Returns a dict of arrays on
     the LP grid: ``t`` (s), ``x``, ``y`` (m, world), ``a`` (horizontal axis, m), ``z`` (vertical axis, m) and
     their velocities ``vx``, ``vy``, ``va``, ``vz`` (m/s), plus the planned worst errors ``joint_x_mm``,
@@ -90,7 +90,8 @@ def preview_plan(mot, plant, geo, step_s: float | None = None, margin_m: float =
     ``reaction=False``, which reproduces the first version's plans exactly). ``joint_cap_m``: plan with the
     joint error capped (``t_j <= joint_cap_m``, a hard bound) and the standoff's worst error weighted
     :data:`W_S_CAPPED` instead of :data:`W_S` (least subject error within the joint cap: the Pareto point of
-    :func:`.follow_bound.feasibility_bound`); None: the default objective.
+    :func:`.follow_bound.feasibility_bound`); None: the default objective. ``heading``: "limits" or "course"
+    (module doc).
     Raises :class:`~tfs_kin.errors.InfeasibleError` if HiGHS fails."""
     dt = float(mot.t[1] - mot.t[0])
     if step_s is None:
@@ -223,7 +224,7 @@ class PreviewController:
     position, velocity and acceleration on every tick of ``mot.t`` (the loop feeds the acceleration forward)."""
 
     def __init__(self, mot, plant, geo, margin_m: float = 0.0, reaction: bool = True,
-                 joint_cap_m: float | None = None, heading: str = "course"):
+                 joint_cap_m: float | None = None, heading: str = "limits"):
         self.geo = geo
         self.lp = pl = preview_plan(mot, plant, geo, margin_m=margin_m, reaction=reaction, joint_cap_m=joint_cap_m,
                                     heading=heading)
