@@ -35,7 +35,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--only", default=None)
     ap.add_argument("--reps", type=int, default=1)
-    ap.add_argument("--lead", type=float, default=0.0)
+    ap.add_argument("--lead", type=float, default=None, help="steer_lead_s (default: FollowConfig's)")
     ap.add_argument("--steering", default="icr,icr-period,limiter")
     ap.add_argument("--impulse", action="store_true", help="limiter: keep the kernel's steering-impulse slowing")
     ap.add_argument("--heading", default="limits", help="the preview plan's heading: limits (default) or course")
@@ -49,7 +49,8 @@ def main() -> None:
             continue
         rtf = {}
         for steering in a.steering.split(","):
-            runs = [run_follow(FollowConfig(steering=steering, bound=False, steer_lead_s=a.lead,
+            lead = {} if a.lead is None else {"steer_lead_s": a.lead}
+            runs = [run_follow(FollowConfig(steering=steering, bound=False, **lead,
                                             steer_impulse_limit=a.impulse,
                                             plant_steer_accel_rps2=accel, preview_heading=a.heading, **kw))
                     for _ in range(a.reps)]

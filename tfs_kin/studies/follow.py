@@ -384,7 +384,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
         presteer = _presteer_table(pre_P, pre_V, plant.wheels, STEER_HOLD_SPEED_MPS,
                                    int(round(PRESTEER_HORIZON_S / dt)))
         u0 = [math.hypot(tw0[0] - tw0[2] * y, tw0[1] + tw0[2] * x) for x, y in plant.wheels]
-        if cfg.steering == "icr" and max(u0) < STEER_HOLD_SPEED_MPS and np.isfinite(presteer[0]).all():
+        if max(u0) < STEER_HOLD_SPEED_MPS and np.isfinite(presteer[0]).all():
             # a standing start: the wheels start on the headings of the plan's first motion, not on the ICR
             # direction of the standing subject's sway
             plant.reset(q0, presteer[0].copy(), np.concatenate([tw0, ref_v[3:]]))
