@@ -150,7 +150,7 @@ class FollowConfig:
     #: with the wheels held -- or pre-set to the plan's next motion -- while the twist is a standing subject's
     #: sway (STEER_HOLD_SPEED_MPS; :func:`.follow_kernel.tick_steering`). "icr-period": the first version, the
     #: ICR inverse once per controller period (a 100 Hz staircase). "limiter": tfs_kin.wheels.SteeringLimiter on
-    #: every tick. Measured on the six motions of docs/follow.md ("Steering with servo inertia")
+    #: every tick. Measured on the six motions of docs/follow.md ("Results of the ninth pass")
     steering: str = "icr"
     #: ``steering="limiter"`` with the preview controller: the twist the limiter is given carries the plan's
     #: velocity this far ahead (s) while the pose feedback stays at the present tick. 0.15 s: the best of the
