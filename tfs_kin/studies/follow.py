@@ -148,7 +148,8 @@ class FollowConfig:
     #: "icr" (default): the exact ICR inverse of the tick's twist command on every 1 kHz tick, shaped into a
     #: command the steering servos can follow (rate and acceleration limits, no run past the present goal),
     #: with the wheels held -- or pre-set to the plan's next motion -- while the twist is a standing subject's
-    #: sway (STEER_HOLD_SPEED_MPS; :func:`.follow_kernel.tick_steering`). "icr-period": the first version, the
+    #: sway (STEER_HOLD_SPEED_MPS; :func:`.follow_kernel.tick_steering`) -- with the preview plan; the causal
+    #: controllers re-plan once per period and so steer once per period. "icr-period": the first version, the
     #: ICR inverse once per controller period (a 100 Hz staircase). "limiter": tfs_kin.wheels.SteeringLimiter on
     #: every tick. Measured on the six motions of docs/follow.md ("Results of the ninth pass")
     steering: str = "icr"
