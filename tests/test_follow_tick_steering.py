@@ -9,6 +9,7 @@ import pytest
 from tfs_kin.params import LIMITS
 from tfs_kin.studies import follow_kernel as FK
 from tfs_kin.studies.follow import ACTIVITIES, STEER_HOLD_SPEED_MPS, FollowConfig, _presteer_table, run_follow
+from tfs_kin.wheels import IcrSolver
 
 WHEELS = np.array([[0.35, 0.0], [-0.35, 0.0]])
 
@@ -67,7 +68,7 @@ def test_preset_headings_are_those_of_the_plans_next_motion():
     P = np.zeros((K, 7))
     V = np.zeros((K, 7))
     V[300:, 0] = -0.4  # the plan stands still, then moves along -x (world); the platform's yaw is 0
-    table = _presteer_table(P, V, WHEELS, STEER_HOLD_SPEED_MPS, horizon=200)
+    table = _presteer_table(P, V, IcrSolver(WHEELS), STEER_HOLD_SPEED_MPS, horizon=200)
     assert np.isnan(table[:100]).all()  # more than 200 ticks before the motion: hold
     assert np.allclose(np.abs(table[100:]), math.pi)  # the ICR heading of a -x twist
 

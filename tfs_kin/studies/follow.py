@@ -382,8 +382,7 @@ def run_follow(cfg: FollowConfig | None = None, *, recording=None, supervisor=No
     presteer = np.full((K, plant.n), np.nan)
     if controller_used == "preview":
         pre_P, pre_V, pre_A = ctrl.P, ctrl.V, ctrl.A
-        presteer = _presteer_table(pre_P, pre_V, plant.wheels, STEER_HOLD_SPEED_MPS,
-                                   int(round(PRESTEER_HORIZON_S / dt)))
+        presteer = _presteer_table(pre_P, pre_V, icr, STEER_HOLD_SPEED_MPS, int(round(PRESTEER_HORIZON_S / dt)))
         u0 = [math.hypot(tw0[0] - tw0[2] * y, tw0[1] + tw0[2] * x) for x, y in plant.wheels]
         if max(u0) < STEER_HOLD_SPEED_MPS and np.isfinite(presteer[0]).all():
             # a standing start: the wheels start on the headings of the plan's first motion, not on the ICR
@@ -688,23 +687,20 @@ def _limited_steering(lim_step, limiter, icr, plant, k0, k1, K, lead, preview, p
     return out, fallbacks
 
 
-def _presteer_table(pre_P, pre_V, wheels, hold_speed, horizon):
+def _presteer_table(pre_P, pre_V, icr, hold_speed, horizon):
     """Headings (K, n) the wheels are pre-set to while the steering twist is below ``hold_speed``: those of the
-    ICR inverse (eq 1) of the preview plan's body twist at its next tick whose fastest wheel reaches
-    ``2 hold_speed`` (the plan's next motion), NaN where none comes within ``horizon`` ticks (hold)."""
+    ICR inverse (eq 1, :meth:`tfs_kin.wheels.IcrSolver.inverse`) of the preview plan's body twist at its next
+    tick whose fastest wheel reaches ``2 hold_speed`` (the plan's next motion), NaN where none comes within
+    ``horizon`` ticks (hold)."""
     K = pre_P.shape[0]
     c, s = np.cos(pre_P[:, 2]), np.sin(pre_P[:, 2])
-    vx = c * pre_V[:, 0] + s * pre_V[:, 1]
-    vy = -s * pre_V[:, 0] + c * pre_V[:, 1]
-    wz = pre_V[:, 2]
-    ux = vx[:, None] - wz[:, None] * wheels[None, :, 1]
-    uy = vy[:, None] + wz[:, None] * wheels[None, :, 0]
-    moving = np.hypot(ux, uy).max(axis=1) >= 2.0 * hold_speed
+    body = np.column_stack([c * pre_V[:, 0] + s * pre_V[:, 1], -s * pre_V[:, 0] + c * pre_V[:, 1], pre_V[:, 2]])
+    ws = icr.inverse(body)
+    moving = np.abs(ws.speeds).max(axis=1) >= 2.0 * hold_speed
     idx = np.where(moving, np.arange(K), K)
     nxt = np.minimum.accumulate(idx[::-1])[::-1]  # the first moving tick at or after k (K: none)
     ok = (nxt < K) & (nxt - np.arange(K) <= horizon)
-    j = np.minimum(nxt, K - 1)
-    out = np.arctan2(uy[j], ux[j])
+    out = ws.angles[np.minimum(nxt, K - 1)].copy()
     out[~ok] = np.nan
     return np.ascontiguousarray(out)
 
